@@ -1,0 +1,6 @@
+"""``python -m cosim``: the same as the ``ansftsmc`` command."""
+import sys
+
+from cosim.cli import main
+
+sys.exit(main())

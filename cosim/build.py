@@ -1,0 +1,212 @@
+"""Building the project's FMUs with pythonfmu, reproducibly, with the project's C shim.
+
+Each FMU's ``resources/`` holds a private copy of the run-time packages
+(``fmu_common``, ``fmu_plant``, ``fmu_controller``) under a package named after
+the digest of their sources, ``_ansftsmc_<digest>``.  So an FMU always runs the
+code it was built from, even in a process that has imported another version of
+the project (as the tests and ``fmpy`` scripts do), and two builds of the same
+sources are identical: same guid, same modelDescription.xml, same zip bytes.
+
+On Linux the binary ``binaries/linux64/<model>.so`` is the shim of
+``cosim/shim/fmu_shim.c`` (compiled with ``cc`` at build time), which loads
+libpython itself and forwards to pythonfmu's ``libpythonfmu-export.so``; if no
+C compiler is found, pythonfmu's binary is used as is and C hosts need
+``LD_PRELOAD=<libpython>``.
+"""
+import hashlib
+import io
+import os
+import re
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import zipfile
+from pathlib import Path
+
+PROJECT_VERSION = "0.1.0"
+ROOT = Path(__file__).resolve().parent.parent
+RUNTIME_PACKAGES = ("fmu_common", "fmu_plant", "fmu_controller")
+SHIM_SOURCE = Path(__file__).resolve().parent / "shim" / "fmu_shim.c"
+DEFAULT_BUILD_DIR = Path("build") / "fmus"
+
+#: model name -> (module inside the run-time packages, class name)
+MODELS = {
+    "TwoLinkArm": ("fmu_plant.two_link_arm", "TwoLinkArm"),
+    "ANSFTSMC": ("fmu_controller.ansftsmc_fmu", "ANSFTSMC"),
+    "PaperTrajectory": ("fmu_controller.paper_trajectory", "PaperTrajectory"),
+}
+
+_IMPORT = re.compile(r"^(\s*)(from|import) (" + "|".join(RUNTIME_PACKAGES) + r")\b", re.MULTILINE)
+_FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+
+
+def _runtime_files():
+    files = []
+    for package in RUNTIME_PACKAGES:
+        files.extend(sorted((ROOT / package).glob("*.py")))
+    return files
+
+
+def source_digest():
+    """Digest of everything an FMU is built from (run-time sources, shim, versions)."""
+    import pythonfmu
+
+    digest = hashlib.sha256()
+    digest.update(f"{PROJECT_VERSION}|pythonfmu {pythonfmu.__version__}".encode())
+    for path in _runtime_files() + [SHIM_SOURCE, Path(__file__)]:
+        digest.update(str(path.relative_to(ROOT)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def expected_guid(model, digest=None):
+    """The guid an up-to-date build of ``model`` has."""
+    sys.path.insert(0, str(ROOT))
+    try:
+        from fmu_common.model_description import model_guid
+    finally:
+        sys.path.remove(str(ROOT))
+    return model_guid(model, digest or source_digest())
+
+
+def fmu_guid(path):
+    """The guid in the modelDescription.xml of the FMU at ``path``, or None."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            text = archive.read("modelDescription.xml").decode("utf-8")
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
+    match = re.search(r'guid="([^"]+)"', text)
+    return match.group(1) if match else None
+
+
+def is_up_to_date(path, model, digest=None):
+    """True if the FMU at ``path`` was built from the current sources."""
+    return fmu_guid(path) == expected_guid(model, digest)
+
+
+def _stage(staging, model, digest):
+    """Write the pythonfmu script and the private run-time package into ``staging``."""
+    package = f"_ansftsmc_{digest}"
+    target = staging / package
+    target.mkdir()
+    (target / "__init__.py").write_text(f'"""Run-time code of the ansftsmc FMUs, sources {digest}."""\n')
+    for name in RUNTIME_PACKAGES:
+        (target / name).mkdir()
+        for source in sorted((ROOT / name).glob("*.py")):
+            text = _IMPORT.sub(lambda m: f"{m.group(1)}{m.group(2)} {package}.{m.group(3)}",
+                               source.read_text())
+            (target / name / source.name).write_text(text)
+    module, class_name = MODELS[model]
+    # The module name is the file name: unique per model and sources, so that FMUs of
+    # other versions can be loaded in the same process.
+    script = staging / f"{model}_{digest}.py"
+    script.write_text(
+        f'"""pythonfmu entry point of {model}.fmu, written by `ansftsmc build`; do not edit."""\n'
+        "import sys as _sys\n\n"
+        f"from {package}.{module} import {class_name} as Fmi2Slave\n"
+        f"from {package}.fmu_common import slave as _slave\n\n"
+        f'_slave.FmuSlave.source_digest = "{digest}"\n'
+        f'_slave.FmuSlave.project_version = "{PROJECT_VERSION}"\n\n'
+        "# pythonfmu 0.7 re-executes this file at every fmi2Instantiate and then releases a\n"
+        "# reference to this module's globals that it never took; taking one here each time\n"
+        "# keeps them alive (8 bytes per instance).\n"
+        "_sys.modules[__name__].__dict__.setdefault('_refs_for_pythonfmu', []).append(globals())\n\n\n"
+        # pythonfmu's loader finds the model class as a subclass of Fmi2Slave in this file.
+        f"class {model}(Fmi2Slave):\n"
+        f'    """{model}: see {module}.{class_name}."""\n')
+    return script, target, package
+
+
+def _compile_shim(workdir, model):
+    """Compile the shim; return its path, or None (with the reason) if there is no compiler."""
+    compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        return None, "no C compiler (cc or gcc) found"
+    import fmpy
+
+    headers = Path(fmpy.__file__).parent / "c-code"
+    libpython = Path(sysconfig.get_config_var("LIBDIR") or "") / (sysconfig.get_config_var("LDLIBRARY") or "")
+    output = workdir / f"{model}.so"
+    command = [compiler, "-shared", "-fPIC", "-O2", "-Wall", "-o", str(output), str(SHIM_SOURCE),
+               f"-I{headers}", f'-DSHIM_BUILD_LIBPYTHON="{libpython}"', "-ldl", "-lpthread"]
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        return None, f"the shim did not compile:\n{result.stderr}"
+    return output, None
+
+
+def _rewrite_zip(built, destination, shim):
+    """Copy ``built`` to ``destination`` with fixed timestamps, sorted entries and the shim."""
+    with zipfile.ZipFile(built) as source:
+        entries = {info.filename: source.read(info) for info in source.infolist()
+                   if not info.filename.endswith("/") and "__pycache__" not in info.filename}
+    if shim is not None:
+        inner = "binaries/linux64/libpythonfmu-export.so"
+        for name in list(entries):
+            if name.startswith("binaries/linux64/") and name.endswith(".so"):
+                entries[inner] = entries.pop(name)
+        entries[f"binaries/linux64/{Path(shim).name}"] = Path(shim).read_bytes()
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name in sorted(entries):
+            info = zipfile.ZipInfo(name, date_time=_FIXED_ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = (0o755 if name.endswith((".so", ".dll")) else 0o644) << 16
+            archive.writestr(info, entries[name])
+    destination.write_bytes(buffer.getvalue())
+
+
+def build_fmu(model, build_dir=DEFAULT_BUILD_DIR, force=False, log=print):
+    """Build ``<build_dir>/<model>.fmu`` unless it is up to date; return its path.
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`MODELS`.
+    build_dir : path
+        Folder to write the FMU to (created if missing).
+    force : bool
+        Rebuild even if the FMU is up to date.
+    log : callable
+        Where progress messages go.
+    """
+    from pythonfmu import FmuBuilder
+
+    build_dir = Path(build_dir)
+    build_dir.mkdir(parents=True, exist_ok=True)
+    destination = build_dir / f"{model}.fmu"
+    digest = source_digest()
+    if not force and is_up_to_date(destination, model, digest):
+        return destination
+    modules_before = set(sys.modules)
+    path_before = list(sys.path)
+    with tempfile.TemporaryDirectory(prefix="ansftsmc_build_") as temp:
+        temp = Path(temp)
+        staging = temp / "staging"
+        staging.mkdir()
+        script, package_dir, package = _stage(staging, model, digest)
+        try:
+            built = FmuBuilder.build_FMU(script, dest=temp / "out", project_files=[package_dir])
+        finally:
+            # pythonfmu imports the script in this process; forget it so that loading the
+            # FMU later imports the code inside the FMU, not the staging copy.
+            for name in set(sys.modules) - modules_before:
+                if name == script.stem or name.startswith(package):
+                    del sys.modules[name]
+            sys.path[:] = path_before
+        shim, problem = (None, "the shim is for Linux only") if not sys.platform.startswith("linux") \
+            else _compile_shim(temp, model)
+        if shim is None:
+            log(f"warning: {model}.fmu uses pythonfmu's plain binary ({problem}); C hosts then need"
+                " LD_PRELOAD=<path of libpython3.x.so>")
+        _rewrite_zip(built, destination, shim)
+    log(f"built {destination}")
+    return destination
+
+
+def build_all(build_dir=DEFAULT_BUILD_DIR, force=False, models=None, log=print):
+    """Build every FMU of the project (or ``models``); return {model: path}."""
+    return {model: build_fmu(model, build_dir, force, log) for model in (models or MODELS)}

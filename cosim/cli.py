@@ -1,0 +1,179 @@
+"""The ``ansftsmc`` command line (also ``python -m cosim``)."""
+import argparse
+import sys
+import time
+from pathlib import Path
+
+EXAMPLES = {
+    "run": """examples:
+  ansftsmc run paper                                   # the paper's Section 4, law (22)
+  ansftsmc run paper --set controller.switching=tanh   # the chattering-free law (39)
+  ansftsmc run paper --set controller.k1=3 --set plant.m2=1.8 --out out/heavy
+  ansftsmc run paper --step-size 0.0005 --master jacobi --no-plots""",
+    "build": """examples:
+  ansftsmc build              # build what is missing or stale into build/fmus/
+  ansftsmc build --force""",
+    "validate": """examples:
+  ansftsmc validate                       # the project's FMUs (built if needed)
+  ansftsmc validate my/Other.fmu""",
+    "info": """examples:
+  ansftsmc info build/fmus/ANSFTSMC.fmu""",
+}
+
+
+class UserError(Exception):
+    """An error in what the user asked for: reported in one line, exit code 2."""
+
+
+def _parse_value(text):
+    lowered = text.strip().lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    try:
+        return float(text)
+    except ValueError:
+        return text.strip()
+
+
+def parse_settings(items):
+    """``["controller.k1=3", ...]`` -> ``{"controller": {"k1": 3.0}}``."""
+    settings = {}
+    for item in items or []:
+        name, equals, value = item.partition("=")
+        component, dot, variable = name.strip().partition(".")
+        if not equals or not dot or not component or not variable:
+            raise UserError(f"--set {item!r}: expected component.variable=value, e.g. controller.k1=3")
+        settings.setdefault(component, {})[variable] = _parse_value(value)
+    return settings
+
+
+def _progress_printer(quiet):
+    if quiet or not sys.stderr.isatty():
+        return None
+    start = time.time()
+
+    def show(done, total):
+        width = 30
+        filled = int(width * done / total)
+        sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {100 * done / total:5.1f}%"
+                         f"  {time.time() - start:5.1f} s")
+        if done == total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+    return show
+
+
+def command_build(args):
+    from cosim.build import build_all
+    build_all(args.build_dir, force=args.force, log=(lambda *_: None) if args.quiet else print)
+    return 0
+
+
+def command_run(args):
+    from cosim.build import build_all
+    from cosim.master import simulate
+    from cosim.metrics import joint_errors, tracking_metrics
+    from cosim.paper import paper_system
+    from cosim.results import write_csv
+
+    if args.scenario != "paper":
+        raise UserError(f"unknown scenario '{args.scenario}'; available: paper")
+    log = (lambda *_: None) if args.quiet else print
+    build_all(args.build_dir, log=log)
+    system = paper_system(args.build_dir)
+    result = simulate(system, stop_time=args.stop_time, step_size=args.step_size,
+                      parameters=parse_settings(args.set), master=args.master,
+                      progress=_progress_printer(args.quiet))
+    out = Path(args.out or Path("out") / args.scenario)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(out / "results.csv", result)
+    log(f"wrote {out / 'results.csv'} ({len(result)} rows)")
+    if not args.no_plots:
+        from cosim.plots import paper_figures
+        for path in paper_figures(result, out):
+            log(f"wrote {path}")
+    if not args.quiet:
+        t = result["time"]
+        print(f"{'joint':>5} {'max|e| [5,end] rad':>19} {'t_conv(0.01) s':>15} {'max|tau| N.m':>13} {'TV(tau) N.m':>12}")
+        for i in (1, 2):
+            m = tracking_metrics(t, joint_errors(result, i), result[f"controller.tau[{i}]"])
+            print(f"{i:>5} {m['max|e|[5,end]']:>19.3e} {m['t_conv(0.01)']:>15.3f} {m['max|tau|']:>13.2f}"
+                  f" {m['TV(tau)']:>12.1f}")
+    return 0
+
+
+def command_validate(args):
+    from fmpy.validation import validate_fmu
+    from cosim.build import build_all
+
+    paths = args.fmus or list(build_all(args.build_dir, log=lambda *_: None).values())
+    failed = 0
+    for path in paths:
+        if not Path(path).is_file():
+            raise UserError(f"{path}: no such file")
+        problems = validate_fmu(str(path))
+        print(f"{path}: {'OK' if not problems else f'{len(problems)} problem(s)'}")
+        for problem in problems:
+            print(f"  - {problem}")
+        failed += bool(problems)
+    return 1 if failed else 0
+
+
+def command_info(args):
+    from fmpy import read_model_description
+    if not Path(args.fmu).is_file():
+        raise UserError(f"{args.fmu}: no such file")
+    md = read_model_description(args.fmu)
+    print(f"{md.modelName} (FMI {md.fmiVersion}, guid {md.guid})\n{md.description or ''}\n")
+    print(f"{'name':<18} {'causality':<10} {'type':<11} {'start':>10} {'unit':<7} description")
+    for v in md.modelVariables:
+        start = "" if v.start is None else str(v.start)
+        unit = v.unit or (v.declaredType.unit if v.declaredType is not None and hasattr(v.declaredType, "unit") else "") or ""
+        print(f"{v.name:<18} {v.causality:<10} {v.type:<11} {start:>10} {unit:<7} {v.description or ''}")
+    return 0
+
+
+def make_parser():
+    parser = argparse.ArgumentParser(prog="ansftsmc", description="ANSFTSMC (Yang et al. 2022) as FMI 2.0 FMUs:"
+                                     " build, co-simulate, validate.")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def add(name, help_text, function):
+        p = sub.add_parser(name, help=help_text, description=help_text, epilog=EXAMPLES.get(name),
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        p.set_defaults(function=function)
+        p.add_argument("--build-dir", default=str(Path("build") / "fmus"), help="where the FMUs are built (default: build/fmus)")
+        p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+        return p
+
+    p = add("build", "Build the FMUs (skips up-to-date ones).", command_build)
+    p.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    p = add("run", "Co-simulate a scenario; write results.csv, figures and a metrics summary.", command_run)
+    p.add_argument("scenario", nargs="?", default="paper", help="scenario name (default: paper)")
+    p.add_argument("--set", action="append", metavar="COMPONENT.VARIABLE=VALUE",
+                   help="set a parameter, e.g. controller.switching=tanh (repeatable)")
+    p.add_argument("--stop-time", type=float, default=10.0, help="stop time in s (default: 10)")
+    p.add_argument("--step-size", type=float, default=1e-3, help="communication step in s (default: 0.001)")
+    p.add_argument("--master", choices=["gauss-seidel", "jacobi"], default="gauss-seidel",
+                   help="co-simulation algorithm (default: gauss-seidel)")
+    p.add_argument("--out", help="output folder (default: out/<scenario>)")
+    p.add_argument("--no-plots", action="store_true", help="write no figures")
+    p = add("validate", "Validate FMUs with fmpy; exit 1 if any has a problem.", command_validate)
+    p.add_argument("fmus", nargs="*", help="FMU files (default: the project's FMUs)")
+    p = add("info", "List the variables of an FMU with units and defaults.", command_info)
+    p.add_argument("fmu", help="FMU file")
+    return parser
+
+
+def main(argv=None):
+    from cosim.master import CosimError, SystemDescriptionError
+
+    args = make_parser().parse_args(argv)
+    try:
+        return args.function(args)
+    except (UserError, CosimError, SystemDescriptionError) as exc:
+        if args.debug:
+            raise
+        print(f"ansftsmc {args.command}: error: {exc}", file=sys.stderr)
+        return 2

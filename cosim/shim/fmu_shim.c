@@ -1,0 +1,338 @@
+/*
+ * FMI 2.0 co-simulation shim in front of pythonfmu's binary (libpythonfmu-export.so).
+ *
+ * Why: pythonfmu's Linux binary does not link libpython, so a C host (fmusim,
+ * the FMI Compliance Checker, OMSimulator, ...) fails with "undefined symbol:
+ * _Py_NoneStruct" unless the user preloads libpython; and pythonfmu reports
+ * every Python exception as fmi2Fatal, although a rejected parameter affects
+ * one instance only.  This shim, built as binaries/linux64/<modelIdentifier>.so:
+ *
+ *   1. loads libpython with RTLD_GLOBAL unless the host already has Python:
+ *      first $ANSFTSMC_LIBPYTHON, then the interpreter the FMU was built with
+ *      (SHIM_BUILD_LIBPYTHON), then the python3 found on PATH;
+ *   2. loads libpythonfmu-export.so from its own directory and forwards every
+ *      fmi2 call to it;
+ *   3. turns fmi2Fatal into fmi2Error when the model logged the error itself
+ *      (category logStatusError: an expected, reported failure of this
+ *      instance), drops pythonfmu's duplicate "Fatal py exception" report, and
+ *      returns at least fmi2Warning when the model logged a warning;
+ *   4. always forwards warnings and errors to the host logger, and other
+ *      messages only when the host enabled debug logging.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#ifndef SHIM_BUILD_LIBPYTHON
+#define SHIM_BUILD_LIBPYTHON ""
+#endif
+
+typedef struct {
+    fmi2Component inner;
+    fmi2CallbackFunctions host;     /* the host's callbacks */
+    fmi2CallbackFunctions own;      /* what the inner library gets: our logger */
+    int logging_on;
+    int error_logged;               /* the model logged an fmi2Error during this call */
+    fmi2Status worst_logged;        /* worst model status logged during this call */
+    size_t n_categories;
+    char **categories;
+} Shim;
+
+static struct {
+    void *handle;
+    char error[1024];
+#define DECLARE(name) name##TYPE *name;
+    DECLARE(fmi2GetTypesPlatform) DECLARE(fmi2GetVersion) DECLARE(fmi2SetDebugLogging)
+    DECLARE(fmi2Instantiate) DECLARE(fmi2FreeInstance) DECLARE(fmi2SetupExperiment)
+    DECLARE(fmi2EnterInitializationMode) DECLARE(fmi2ExitInitializationMode) DECLARE(fmi2Terminate)
+    DECLARE(fmi2Reset) DECLARE(fmi2GetReal) DECLARE(fmi2GetInteger) DECLARE(fmi2GetBoolean)
+    DECLARE(fmi2GetString) DECLARE(fmi2SetReal) DECLARE(fmi2SetInteger) DECLARE(fmi2SetBoolean)
+    DECLARE(fmi2SetString) DECLARE(fmi2GetFMUstate) DECLARE(fmi2SetFMUstate) DECLARE(fmi2FreeFMUstate)
+    DECLARE(fmi2SerializedFMUstateSize) DECLARE(fmi2SerializeFMUstate) DECLARE(fmi2DeSerializeFMUstate)
+    DECLARE(fmi2GetDirectionalDerivative) DECLARE(fmi2SetRealInputDerivatives)
+    DECLARE(fmi2GetRealOutputDerivatives) DECLARE(fmi2DoStep) DECLARE(fmi2CancelStep)
+    DECLARE(fmi2GetStatus) DECLARE(fmi2GetRealStatus) DECLARE(fmi2GetIntegerStatus)
+    DECLARE(fmi2GetBooleanStatus) DECLARE(fmi2GetStringStatus)
+#undef DECLARE
+} lib;
+
+static pthread_once_t load_once = PTHREAD_ONCE_INIT;
+
+static void *open_libpython(const char *path) {
+    if (path == NULL || path[0] == '\0') return NULL;
+    return dlopen(path, RTLD_NOW | RTLD_GLOBAL);
+}
+
+static void *libpython_of_path_python3(void) {
+    char path[4096] = "";
+    FILE *p = popen("python3 -c \"import os, sysconfig; print(os.path.join("
+                    "sysconfig.get_config_var('LIBDIR') or '', sysconfig.get_config_var('LDLIBRARY') or ''))\""
+                    " 2>/dev/null", "r");
+    if (p == NULL) return NULL;
+    if (fgets(path, sizeof path, p) == NULL) path[0] = '\0';
+    pclose(p);
+    path[strcspn(path, "\r\n")] = '\0';
+    return open_libpython(path);
+}
+
+static void load(void) {
+    Dl_info info;
+    char path[4096];
+    char *slash;
+
+    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") == NULL) {
+        if (!open_libpython(getenv("ANSFTSMC_LIBPYTHON")) &&
+            !open_libpython(SHIM_BUILD_LIBPYTHON) &&
+            !libpython_of_path_python3()) {
+            snprintf(lib.error, sizeof lib.error,
+                     "cannot load libpython: set ANSFTSMC_LIBPYTHON to the path of a shared libpython3"
+                     " (built with %s), or put a python3 built with --enable-shared on PATH",
+                     SHIM_BUILD_LIBPYTHON[0] ? SHIM_BUILD_LIBPYTHON : "an unknown interpreter");
+            return;
+        }
+    }
+    if (!dladdr((void *)&load, &info) || info.dli_fname == NULL) {
+        snprintf(lib.error, sizeof lib.error, "cannot locate the FMU binary directory");
+        return;
+    }
+    snprintf(path, sizeof path, "%s", info.dli_fname);
+    slash = strrchr(path, '/');
+    snprintf(slash ? slash + 1 : path, sizeof path - (slash ? (size_t)(slash + 1 - path) : 0),
+             "libpythonfmu-export.so");
+    lib.handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (lib.handle == NULL) {
+        snprintf(lib.error, sizeof lib.error, "cannot load %s: %s", path, dlerror());
+        return;
+    }
+#define LOAD(name) lib.name = (name##TYPE *)dlsym(lib.handle, #name);
+    LOAD(fmi2GetTypesPlatform) LOAD(fmi2GetVersion) LOAD(fmi2SetDebugLogging)
+    LOAD(fmi2Instantiate) LOAD(fmi2FreeInstance) LOAD(fmi2SetupExperiment)
+    LOAD(fmi2EnterInitializationMode) LOAD(fmi2ExitInitializationMode) LOAD(fmi2Terminate)
+    LOAD(fmi2Reset) LOAD(fmi2GetReal) LOAD(fmi2GetInteger) LOAD(fmi2GetBoolean)
+    LOAD(fmi2GetString) LOAD(fmi2SetReal) LOAD(fmi2SetInteger) LOAD(fmi2SetBoolean)
+    LOAD(fmi2SetString) LOAD(fmi2GetFMUstate) LOAD(fmi2SetFMUstate) LOAD(fmi2FreeFMUstate)
+    LOAD(fmi2SerializedFMUstateSize) LOAD(fmi2SerializeFMUstate) LOAD(fmi2DeSerializeFMUstate)
+    LOAD(fmi2GetDirectionalDerivative) LOAD(fmi2SetRealInputDerivatives)
+    LOAD(fmi2GetRealOutputDerivatives) LOAD(fmi2DoStep) LOAD(fmi2CancelStep)
+    LOAD(fmi2GetStatus) LOAD(fmi2GetRealStatus) LOAD(fmi2GetIntegerStatus)
+    LOAD(fmi2GetBooleanStatus) LOAD(fmi2GetStringStatus)
+#undef LOAD
+    if (lib.fmi2Instantiate == NULL || lib.fmi2DoStep == NULL) {
+        snprintf(lib.error, sizeof lib.error, "%s does not export the FMI 2.0 functions", path);
+        dlclose(lib.handle);
+        lib.handle = NULL;
+    }
+}
+
+static int wanted(const Shim *s, fmi2Status status, fmi2String category) {
+    size_t i;
+    if (status != fmi2OK) return 1;  /* warnings and errors are always reported */
+    if (!s->logging_on) return 0;
+    if (s->n_categories == 0) return 1;
+    for (i = 0; i < s->n_categories; i++)
+        if (category && strcmp(category, s->categories[i]) == 0) return 1;
+    return 0;
+}
+
+static void shim_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                        fmi2String category, fmi2String message, ...) {
+    Shim *s = (Shim *)env;
+    char text[16384];
+    va_list args;
+    int from_model = category && (strcmp(category, "logStatusError") == 0 ||
+                                  strcmp(category, "logStatusWarning") == 0);
+    if (from_model) {
+        if (status == fmi2Error) s->error_logged = 1;
+        if (status > s->worst_logged) s->worst_logged = status;
+    } else if (status == fmi2Fatal && s->error_logged) {
+        return;  /* pythonfmu's report of the exception the model raised after logging it */
+    }
+    if (!wanted(s, status, category) || s->host.logger == NULL) return;
+    va_start(args, message);
+    vsnprintf(text, sizeof text, message ? message : "", args);
+    va_end(args);
+    s->host.logger(s->host.componentEnvironment, name, status, category, "%s", text);
+}
+
+static void begin(Shim *s) {
+    s->error_logged = 0;
+    s->worst_logged = fmi2OK;
+}
+
+static fmi2Status finish(Shim *s, fmi2Status status) {
+    if (status == fmi2Fatal && s->error_logged) status = fmi2Error;
+    if (s->worst_logged == fmi2Warning && status == fmi2OK) status = fmi2Warning;
+    if (s->worst_logged == fmi2Error && status < fmi2Error) status = fmi2Error;
+    s->error_logged = 0;
+    s->worst_logged = fmi2OK;
+    return status;
+}
+
+#define SHIM(c) ((Shim *)(c))
+#define FORWARD(name, c, ...) \
+    do { \
+        fmi2Status status_; \
+        if ((c) == NULL) return fmi2Error; \
+        begin(SHIM(c)); \
+        status_ = lib.name(SHIM(c)->inner, __VA_ARGS__); \
+        return finish(SHIM(c), status_); \
+    } while (0)
+#define FORWARD0(name, c) \
+    do { \
+        fmi2Status status_; \
+        if ((c) == NULL) return fmi2Error; \
+        begin(SHIM(c)); \
+        status_ = lib.name(SHIM(c)->inner); \
+        return finish(SHIM(c), status_); \
+    } while (0)
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn) {
+    Shim *s;
+    pthread_once(&load_once, load);
+    if (lib.handle == NULL) {
+        if (functions && functions->logger)
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal",
+                              "%s", lib.error);
+        return NULL;
+    }
+    if (functions == NULL) return NULL;
+    s = (Shim *)calloc(1, sizeof(Shim));
+    if (s == NULL) return NULL;
+    s->host = *functions;
+    s->own = *functions;
+    s->own.logger = shim_logger;
+    s->own.componentEnvironment = s;
+    s->logging_on = loggingOn ? 1 : 0;
+    /* the inner library drops every message when logging is off: keep it on and filter here */
+    s->inner = lib.fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &s->own, visible,
+                                   fmi2True);
+    if (s->inner == NULL) {
+        free(s);
+        return NULL;
+    }
+    return s;
+}
+
+static void clear_categories(Shim *s) {
+    size_t i;
+    for (i = 0; i < s->n_categories; i++) free(s->categories[i]);
+    free(s->categories);
+    s->categories = NULL;
+    s->n_categories = 0;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    if (c == NULL) return;
+    lib.fmi2FreeInstance(SHIM(c)->inner);
+    clear_categories(SHIM(c));
+    free(c);
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[]) {
+    Shim *s = SHIM(c);
+    size_t i;
+    if (s == NULL) return fmi2Error;
+    clear_categories(s);
+    s->logging_on = loggingOn ? 1 : 0;
+    if (nCategories > 0 && categories != NULL) {
+        s->categories = (char **)calloc(nCategories, sizeof(char *));
+        if (s->categories == NULL) return fmi2Error;
+        for (i = 0; i < nCategories; i++) s->categories[i] = strdup(categories[i] ? categories[i] : "");
+        s->n_categories = nCategories;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    FORWARD(fmi2SetupExperiment, c, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime);
+}
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { FORWARD0(fmi2EnterInitializationMode, c); }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) { FORWARD0(fmi2ExitInitializationMode, c); }
+fmi2Status fmi2Terminate(fmi2Component c) { FORWARD0(fmi2Terminate, c); }
+fmi2Status fmi2Reset(fmi2Component c) { FORWARD0(fmi2Reset, c); }
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    FORWARD(fmi2GetReal, c, vr, nvr, value);
+}
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    FORWARD(fmi2GetInteger, c, vr, nvr, value);
+}
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    FORWARD(fmi2GetBoolean, c, vr, nvr, value);
+}
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    FORWARD(fmi2GetString, c, vr, nvr, value);
+}
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    FORWARD(fmi2SetReal, c, vr, nvr, value);
+}
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Integer value[]) {
+    FORWARD(fmi2SetInteger, c, vr, nvr, value);
+}
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Boolean value[]) {
+    FORWARD(fmi2SetBoolean, c, vr, nvr, value);
+}
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    FORWARD(fmi2SetString, c, vr, nvr, value);
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) { FORWARD(fmi2GetFMUstate, c, state); }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) { FORWARD(fmi2SetFMUstate, c, state); }
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) { FORWARD(fmi2FreeFMUstate, c, state); }
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
+    FORWARD(fmi2SerializedFMUstateSize, c, state, size);
+}
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
+    FORWARD(fmi2SerializeFMUstate, c, state, bytes, size);
+}
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state) {
+    FORWARD(fmi2DeSerializeFMUstate, c, bytes, size, state);
+}
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
+    FORWARD(fmi2GetDirectionalDerivative, c, vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown);
+}
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[]) {
+    FORWARD(fmi2SetRealInputDerivatives, c, vr, nvr, order, value);
+}
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[]) {
+    FORWARD(fmi2GetRealOutputDerivatives, c, vr, nvr, order, value);
+}
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    FORWARD(fmi2DoStep, c, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint);
+}
+fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD0(fmi2CancelStep, c); }
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    FORWARD(fmi2GetStatus, c, s, value);
+}
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    FORWARD(fmi2GetRealStatus, c, s, value);
+}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    FORWARD(fmi2GetIntegerStatus, c, s, value);
+}
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    FORWARD(fmi2GetBooleanStatus, c, s, value);
+}
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    FORWARD(fmi2GetStringStatus, c, s, value);
+}

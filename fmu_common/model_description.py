@@ -1,0 +1,130 @@
+"""The FMI 2.0 modelDescription.xml of a slave, written from its declared variables.
+
+pythonfmu 0.7's own ``to_xml`` omits InitialUnknowns (so ``fmpy validate``
+rejects any FMU with a calculated output), units and output dependencies; this
+writer produces the whole description instead.  Nothing in it depends on the
+clock: the guid is derived from the sources the FMU is built from, so two
+builds of the same sources give the same file.
+"""
+import uuid
+from xml.etree.ElementTree import Element, SubElement
+
+from fmu_common.units import REAL_TYPES, UNITS
+
+GUID_NAMESPACE = uuid.UUID("6d1c3a52-5d7e-4f2b-9a63-2f1f0c3b7e11")
+
+
+def _number(x):
+    return repr(float(x))
+
+
+def model_guid(model_name, source_digest):
+    """The guid of ``model_name`` built from sources with digest ``source_digest``."""
+    return "{" + str(uuid.uuid5(GUID_NAMESPACE, f"{model_name}:{source_digest}")) + "}"
+
+
+def build_model_description(slave):
+    """Return the ``fmiModelDescription`` element of ``slave`` (an ``FmuSlave``)."""
+    name = slave.modelName
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "2.0",
+        "modelName": name,
+        "guid": model_guid(name, slave.source_digest),
+        "description": slave.model_description_text,
+        "generationTool": f"ansftsmc-fmu {slave.project_version} (pythonfmu)",
+        "version": slave.project_version,
+        "variableNamingConvention": "structured",
+        "numberOfEventIndicators": "0",
+    })
+    SubElement(root, "CoSimulation", {
+        "modelIdentifier": name,
+        "needsExecutionTool": "true",
+        "canHandleVariableCommunicationStepSize": "true",
+        "canInterpolateInputs": "false",
+        "maxOutputDerivativeOrder": "0",
+        "canRunAsynchronuously": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canNotUseMemoryManagementFunctions": "true",
+        "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true",
+        "providesDirectionalDerivative": "false",
+    })
+
+    real_types = sorted({v.declared_type for v in slave.variables if v.base_type == "Real"})
+    units = sorted({REAL_TYPES[t][1] for t in real_types})
+    unit_definitions = SubElement(root, "UnitDefinitions")
+    for unit in units:
+        exponents, display_units = UNITS[unit]
+        unit_element = SubElement(unit_definitions, "Unit", {"name": unit})
+        SubElement(unit_element, "BaseUnit", {k: str(e) for k, e in exponents.items()})
+        for display, factor in display_units:
+            SubElement(unit_element, "DisplayUnit", {"name": display, "factor": repr(factor)})
+
+    type_definitions = SubElement(root, "TypeDefinitions")
+    for type_name in real_types:
+        quantity, unit, display_unit = REAL_TYPES[type_name]
+        simple = SubElement(type_definitions, "SimpleType", {"name": type_name})
+        attributes = {"quantity": quantity, "unit": unit}
+        if display_unit:
+            attributes["displayUnit"] = display_unit
+        SubElement(simple, "Real", attributes)
+    enumerations = {}
+    for variable in slave.variables:
+        if variable.enumeration is not None:
+            enumerations[variable.declared_type] = variable.enumeration
+    for type_name, items in sorted(enumerations.items()):
+        simple = SubElement(type_definitions, "SimpleType", {"name": type_name})
+        enumeration = SubElement(simple, "Enumeration")
+        for index, (item, description) in enumerate(items, start=1):
+            SubElement(enumeration, "Item", {"name": item, "value": str(index),
+                                             "description": description})
+
+    categories = SubElement(root, "LogCategories")
+    for category, description in slave.log_categories.items():
+        SubElement(categories, "Category", {"name": category, "description": description})
+
+    SubElement(root, "DefaultExperiment", dict(slave.default_experiment_values))
+
+    model_variables = SubElement(root, "ModelVariables")
+    outputs = []
+    for index, variable in enumerate(slave.variables, start=1):
+        attributes = {"name": variable.name, "valueReference": str(variable.value_reference),
+                      "description": variable.description, "causality": variable.causality,
+                      "variability": variable.variability}
+        if variable.causality == "output":
+            attributes["initial"] = "calculated"
+            outputs.append(index)
+        elif variable.causality == "parameter":
+            attributes["initial"] = "exact"
+        scalar = SubElement(model_variables, "ScalarVariable", attributes)
+        if variable.base_type == "Real":
+            quantity, unit, display_unit = REAL_TYPES[variable.declared_type]
+            type_attributes = {"declaredType": variable.declared_type, "unit": unit}
+            if display_unit:
+                type_attributes["displayUnit"] = display_unit
+            if variable.valid is not None:
+                # FMI min/max are closed bounds; an open end is checked strictly by the FMU.
+                if variable.valid.low is not None:
+                    type_attributes["min"] = _number(variable.valid.low)
+                if variable.valid.high is not None:
+                    type_attributes["max"] = _number(variable.valid.high)
+            if variable.causality != "output":
+                type_attributes["start"] = _number(variable.start)
+            SubElement(scalar, "Real", type_attributes)
+        elif variable.base_type == "Integer":
+            SubElement(scalar, "Enumeration", {"declaredType": variable.declared_type,
+                                               "start": str(variable.start)})
+        else:
+            SubElement(scalar, "Boolean", {"start": "true" if variable.start else "false"})
+
+    structure = SubElement(root, "ModelStructure")
+    if outputs:
+        # Outputs of these co-simulation slaves change only in fmi2DoStep: no direct feedthrough.
+        outputs_element = SubElement(structure, "Outputs")
+        for index in outputs:
+            SubElement(outputs_element, "Unknown", {"index": str(index), "dependencies": ""})
+        # Initial values are calculated from the parameters and inputs (all knowns).
+        initial = SubElement(structure, "InitialUnknowns")
+        for index in outputs:
+            SubElement(initial, "Unknown", {"index": str(index)})
+    return root

@@ -1,0 +1,39 @@
+"""The reference trajectory of Section 4 (SPEC section 1), analytic, and its FMU ``PaperTrajectory.fmu``."""
+import math
+
+from fmu_common.slave import FmuSlave
+
+
+def paper_reference(t):
+    """``(qd, qd', qd'')`` at time t: qd1 = 1.25 - 1.4 e^-t + 0.35 e^-4t, qd2 = 1.25 + e^-t - 0.25 e^-4t [rad]."""
+    e1, e4 = math.exp(-t), math.exp(-4.0 * t)
+    q_ref = [1.25 - 1.4 * e1 + 0.35 * e4, 1.25 + e1 - 0.25 * e4]
+    dq_ref = [1.4 * e1 - 1.4 * e4, -e1 + e4]
+    ddq_ref = [-1.4 * e1 + 5.6 * e4, e1 - 4.0 * e4]
+    return q_ref, dq_ref, ddq_ref
+
+
+class PaperTrajectory(FmuSlave):
+    """Joint reference of Yang et al. (2022), Section 4; after fmi2DoStep(t, h) the outputs belong to t + h."""
+
+    model_description_text = ("Reference trajectory of Yang et al., Electronics 2022, Section 4:"
+                              " qd1 = 1.25 - 1.4 e^-t + 0.35 e^-4t, qd2 = 1.25 + e^-t - 0.25 e^-4t,"
+                              " with analytic derivatives")
+
+    def declare(self):
+        q_ref, dq_ref, ddq_ref = paper_reference(0.0)
+        self.output("q_ref", q_ref, "Angle", "Reference angle of joint {i}")
+        self.output("dq_ref", dq_ref, "AngularVelocity", "Reference angular velocity of joint {i}")
+        self.output("ddq_ref", ddq_ref, "AngularAcceleration", "Reference angular acceleration of joint {i}")
+
+    def _publish(self, t):
+        q_ref, dq_ref, ddq_ref = paper_reference(t)
+        self.set_vector("q_ref", q_ref)
+        self.set_vector("dq_ref", dq_ref)
+        self.set_vector("ddq_ref", ddq_ref)
+
+    def compute_initial_outputs(self):
+        self._publish(self.time)
+
+    def step(self, t, h):
+        self._publish(t + h)

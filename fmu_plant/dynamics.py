@@ -1,0 +1,101 @@
+"""Rigid two-link arm: paper eq. (40), Table 1 (SPEC section 1), in plain Python.
+
+``M(q) q'' + C(q, q') q' + G(q) = tau + d(t)``.  Everything here is a pure
+function of floats; the controller uses the same formulas with the nominal
+masses as its model ``M0, C0, G0``.
+"""
+import math
+from typing import NamedTuple
+
+
+class ArmParameters(NamedTuple):
+    """Physical parameters of the arm (Table 1)."""
+
+    m1: float = 0.5    #: mass of link 1 [kg] (true value; nominal 0.4)
+    m2: float = 1.5    #: mass of link 2 [kg] (true value; nominal 1.2)
+    l1: float = 1.0    #: length of link 1 [m]
+    l2: float = 0.8    #: length of link 2 [m]
+    J1: float = 5.0    #: moment of inertia of link 1 [kg m^2]
+    J2: float = 5.0    #: moment of inertia of link 2 [kg m^2]
+    g: float = 9.8     #: gravitational acceleration [m/s^2]
+
+
+TRUE_ARM = ArmParameters()
+NOMINAL_ARM = ArmParameters(m1=0.4, m2=1.2)
+
+
+def inertia_matrix(q2, p):
+    """Entries ``(m11, m12, m22)`` of the symmetric inertia matrix M(q) [kg m^2], eq. (40)."""
+    coupling = p.m2 * p.l1 * p.l2 * math.cos(q2)
+    m22 = p.m2 * p.l2 * p.l2 + p.J2
+    m12 = m22 - p.J2 + coupling
+    m11 = (p.m1 + p.m2) * p.l1 * p.l1 + p.m2 * p.l2 * p.l2 + 2.0 * coupling + p.J1
+    return m11, m12, m22
+
+
+def coriolis_matrix(q2, dq1, dq2, p):
+    """Entries ``(c11, c12, c21, c22)`` of C(q, q') [kg m^2/s], eq. (40)."""
+    w = p.m2 * p.l1 * p.l2 * math.sin(q2)
+    return -w * dq2, -w * (dq1 + dq2), w * dq1, 0.0
+
+
+def gravity_vector(q1, q2, p):
+    """Gravity torques ``(g1, g2)`` [N m], eq. (40) (angles measured from the horizontal)."""
+    g2 = p.m2 * p.l2 * p.g * math.cos(q1 + q2)
+    return (p.m1 + p.m2) * p.l1 * p.g * math.cos(q1) + g2, g2
+
+
+def bias_torque(q1, q2, dq1, dq2, p):
+    """``C(q, q') q' + G(q)`` [N m]: the torque needed to hold zero acceleration."""
+    c11, c12, c21, _ = coriolis_matrix(q2, dq1, dq2, p)
+    g1, g2 = gravity_vector(q1, q2, p)
+    return c11 * dq1 + c12 * dq2 + g1, c21 * dq1 + g2
+
+
+def paper_disturbance(t):
+    """External disturbance ``(d1, d2)`` [N m] of Section 4 (with its 100 Hz component)."""
+    ripple = 0.5 * math.sin(200.0 * math.pi * t)
+    return 2.0 * math.sin(t) + ripple, math.cos(2.0 * t) + ripple
+
+
+def joint_acceleration(q1, q2, dq1, dq2, tau1, tau2, p):
+    """``q'' = M^-1 (tau - C q' - G)`` [rad/s^2], with the 2x2 inverse in closed form."""
+    m11, m12, m22 = inertia_matrix(q2, p)
+    b1, b2 = bias_torque(q1, q2, dq1, dq2, p)
+    r1, r2 = tau1 - b1, tau2 - b2
+    det = m11 * m22 - m12 * m12
+    return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+
+
+def state_derivative(t, x, tau, p, disturbance):
+    """Time derivative of ``x = (q1, q2, dq1, dq2)`` under torque ``tau`` held constant."""
+    tau1, tau2 = tau
+    if disturbance:
+        d1, d2 = paper_disturbance(t)
+        tau1, tau2 = tau1 + d1, tau2 + d2
+    a1, a2 = joint_acceleration(x[0], x[1], x[2], x[3], tau1, tau2, p)
+    return x[2], x[3], a1, a2
+
+
+def rk4_step(t, x, h, tau, p, disturbance):
+    """One classical Runge-Kutta step of length ``h`` from ``(t, x)``."""
+    k1 = state_derivative(t, x, tau, p, disturbance)
+    half = 0.5 * h
+    k2 = state_derivative(t + half, [xi + half * ki for xi, ki in zip(x, k1)], tau, p, disturbance)
+    k3 = state_derivative(t + half, [xi + half * ki for xi, ki in zip(x, k2)], tau, p, disturbance)
+    k4 = state_derivative(t + h, [xi + h * ki for xi, ki in zip(x, k3)], tau, p, disturbance)
+    sixth = h / 6.0
+    return [xi + sixth * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
+
+
+def integrate_held_torque(t, x, h, tau, p, disturbance, max_step):
+    """Integrate over ``[t, t + h]`` with equal RK4 sub-steps no longer than ``max_step``.
+
+    The number of sub-steps is ``ceil(h / max_step)``, so any ``h`` works,
+    including one that is not a multiple of ``max_step``.
+    """
+    n = max(1, math.ceil(h / max_step - 1e-9))
+    sub = h / n
+    for i in range(n):
+        x = rk4_step(t + i * sub, x, sub, tau, p, disturbance)
+    return x

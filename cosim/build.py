@@ -2,7 +2,7 @@
 
 Each FMU's ``resources/`` holds a private copy of the run-time packages
 (``fmu_common``, ``fmu_plant``, ``fmu_controller``) under a package named after
-the digest of their sources, ``_ansftsmc_<digest>``.  So an FMU always runs the
+the model and the digest of the sources, ``_ansftsmc_<model>_<digest>``.  So an FMU always runs the
 code it was built from, even in a process that has imported another version of
 the project (as the tests and ``fmpy`` scripts do), and two builds of the same
 sources are identical: same guid, same modelDescription.xml, same zip bytes.
@@ -89,7 +89,9 @@ def is_up_to_date(path, model, digest=None):
 
 def _stage(staging, model, digest):
     """Write the pythonfmu script and the private run-time package into ``staging``."""
-    package = f"_ansftsmc_{digest}"
+    # One private package per model and sources: FMUs extracted to different folders
+    # share modules only with FMUs of the same model and sources.
+    package = f"_ansftsmc_{model}_{digest}"
     target = staging / package
     target.mkdir()
     (target / "__init__.py").write_text(f'"""Run-time code of the ansftsmc FMUs, sources {digest}."""\n')

@@ -111,7 +111,10 @@ def command_validate(args):
     for path in paths:
         if not Path(path).is_file():
             raise UserError(f"{path}: no such file")
-        problems = validate_fmu(str(path))
+        try:
+            problems = validate_fmu(str(path))
+        except Exception as exc:  # not an FMU at all (e.g. not a zip file)
+            problems = [f"cannot be read as an FMU: {exc}"]
         print(f"{path}: {'OK' if not problems else f'{len(problems)} problem(s)'}")
         for problem in problems:
             print(f"  - {problem}")

@@ -35,7 +35,7 @@ REAL_TYPES = {
     "Time": ("Time", "s", None),
     "Frequency": ("Frequency", "1/s", None),
     "Gain": ("Gain", "1", None),
-    "BoundRate": ("AngularAcceleration", "rad/s2", None),
+    "BoundRate": ("AngularAcceleration", "rad/s2", "deg/s2"),
     "BoundPerAngle": ("BoundPerAngle", "1/s2", None),
     "BoundPerSquaredRate": ("BoundPerSquaredRate", "1/rad", None),
     "InverseSquareTime": ("InverseSquareTime", "1/s2", None),

@@ -27,10 +27,9 @@ NOMINAL_ARM = ArmParameters(m1=0.4, m2=1.2)
 def inertia_matrix(q2, p):
     """Entries ``(m11, m12, m22)`` of the symmetric inertia matrix M(q) [kg m^2], eq. (40)."""
     coupling = p.m2 * p.l1 * p.l2 * math.cos(q2)
-    m22 = p.m2 * p.l2 * p.l2 + p.J2
-    m12 = m22 - p.J2 + coupling
-    m11 = (p.m1 + p.m2) * p.l1 * p.l1 + p.m2 * p.l2 * p.l2 + 2.0 * coupling + p.J1
-    return m11, m12, m22
+    link2 = p.m2 * p.l2 * p.l2
+    m11 = (p.m1 + p.m2) * p.l1 * p.l1 + link2 + 2.0 * coupling + p.J1
+    return m11, link2 + coupling, link2 + p.J2
 
 
 def coriolis_matrix(q2, dq1, dq2, p):

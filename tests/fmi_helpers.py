@@ -1,0 +1,66 @@
+"""Driving one FMU through fmpy's FMU2Slave in the tests, with its log and raw status codes."""
+import ctypes
+import tempfile
+
+from fmpy.fmi1 import FMICallException
+
+from cosim.master import _Component
+
+OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
+
+
+class Instance:
+    """An instantiated FMU; ``status(call, ...)`` returns the fmi2Status instead of raising."""
+
+    def __init__(self, path, name="instance", start_time=0.0):
+        self._workdir = tempfile.TemporaryDirectory()
+        self.component = _Component(name, path, self._workdir.name)
+        self.component.instantiate(start_time)
+        self.fmu = self.component.fmu
+        self.vr = {v.name: v.valueReference for v in self.component.description.modelVariables}
+        self.messages = self.component.messages
+
+    def status(self, function, *args):
+        try:
+            result = getattr(self.fmu, function)(self.fmu.component, *args)
+            return int(result) if result is not None else OK
+        except FMICallException as exc:
+            return exc.status
+
+    def set_real(self, values):
+        names = list(values)
+        n = len(names)
+        return self.status("fmi2SetReal", (ctypes.c_uint32 * n)(*[self.vr[k] for k in names]), n,
+                           (ctypes.c_double * n)(*[values[k] for k in names]))
+
+    def get_real(self, names):
+        n = len(names)
+        out = (ctypes.c_double * n)()
+        status = self.status("fmi2GetReal", (ctypes.c_uint32 * n)(*[self.vr[k] for k in names]), n, out)
+        return status, list(out)
+
+    def set_integer(self, values):
+        names = list(values)
+        n = len(names)
+        return self.status("fmi2SetInteger", (ctypes.c_uint32 * n)(*[self.vr[k] for k in names]), n,
+                           (ctypes.c_int * n)(*[values[k] for k in names]))
+
+    def initialize(self, reals=None, integers=None):
+        """Enter initialisation, set values, exit; return the status of fmi2ExitInitializationMode."""
+        assert self.status("fmi2EnterInitializationMode") == OK
+        if reals:
+            assert self.set_real(reals) == OK
+        if integers:
+            assert self.set_integer(integers) == OK
+        return self.status("fmi2ExitInitializationMode")
+
+    def do_step(self, t, h):
+        return self.status("fmi2DoStep", t, h, 1)
+
+    def errors(self):
+        return [text for level, text in self.messages if level == "Error"]
+
+    def free(self):
+        self.fmu.freeInstance()
+        self.fmu = None
+        self._workdir.cleanup()

@@ -1,0 +1,69 @@
+"""An independent numpy formulation of the paper's arm and ANSFTSMC law, for the tests.
+
+Written from the paper's matrix form, not from the project's code: M, C, G as
+arrays, F = -M0^-1 (C0 q' + G0) - qd'' with a linear solve, the control law
+exactly as printed in (22)/(39), and h as a diagonal matrix.
+"""
+import numpy as np
+
+TRUE = dict(m1=0.5, m2=1.5, l1=1.0, l2=0.8, J1=5.0, J2=5.0, g=9.8)
+NOMINAL = dict(TRUE, m1=0.4, m2=1.2)
+PAPER_GAINS = dict(k1=2.5, k2=2.0, a=5 / 3, lambda1=1.0, lambda2=1.0, gamma=0.6, eta=0.1, m=0.001)
+
+
+def M(q, p):
+    c2 = np.cos(q[1])
+    m11 = (p["m1"] + p["m2"]) * p["l1"] ** 2 + p["m2"] * p["l2"] ** 2 + 2 * p["m2"] * p["l1"] * p["l2"] * c2 + p["J1"]
+    m12 = p["m2"] * p["l2"] ** 2 + p["m2"] * p["l1"] * p["l2"] * c2
+    m22 = p["m2"] * p["l2"] ** 2 + p["J2"]
+    return np.array([[m11, m12], [m12, m22]])
+
+
+def C(q, dq, p):
+    w = p["m2"] * p["l1"] * p["l2"] * np.sin(q[1])
+    return np.array([[-w * dq[1], -w * (dq[0] + dq[1])], [w * dq[0], 0.0]])
+
+
+def G(q, p):
+    g2 = p["m2"] * p["l2"] * p["g"] * np.cos(q[0] + q[1])
+    return np.array([(p["m1"] + p["m2"]) * p["l1"] * p["g"] * np.cos(q[0]) + g2, g2])
+
+
+def disturbance(t):
+    return np.array([2 * np.sin(t) + 0.5 * np.sin(200 * np.pi * t), np.cos(2 * t) + 0.5 * np.sin(200 * np.pi * t)])
+
+
+def arm_rhs(t, x, tau, p=TRUE, with_disturbance=True):
+    q, dq = x[:2], x[2:4]
+    d = disturbance(t) if with_disturbance else 0.0
+    ddq = np.linalg.solve(M(q, p), tau + d - C(q, dq, p) @ dq - G(q, p))
+    return np.concatenate([dq, ddq])
+
+
+def sig(x, p):
+    return np.abs(x) ** p * np.sign(x)
+
+
+def reference(t):
+    e1, e4 = np.exp(-t), np.exp(-4 * t)
+    return (np.array([1.25 - 1.4 * e1 + 0.35 * e4, 1.25 + e1 - 0.25 * e4]),
+            np.array([1.4 * e1 - 1.4 * e4, -e1 + e4]),
+            np.array([-1.4 * e1 + 5.6 * e4, e1 - 4 * e4]))
+
+
+def ansftsmc(q, dq, qd, dqd, ddqd, b_hat, gains=PAPER_GAINS, nominal=NOMINAL, switching="sign", epsilon=1.0):
+    """Return (tau, S, ||h S||, Phi) of eqs. (11), (15), (16), (22)/(39)."""
+    k1, k2, a = gains["k1"], gains["k2"], gains["a"]
+    e1, e2 = q - qd, dq - dqd
+    z = e2 + k1 * e1
+    S = e1 + k2 * a / (2 * a - 1) * sig(z, 2 - 1 / a)
+    h = np.diag(k2 * np.abs(z) ** (1 - 1 / a))
+    Psi = sig(z, 1 / a) / k2 + k1 * a / (2 * a - 1) * z
+    M0 = M(q, nominal)
+    F = -np.linalg.solve(M0, C(q, dq, nominal) @ dq + G(q, nominal)) - ddqd
+    F_star = F + Psi + k1 * e2
+    Phi = np.array([1.0, np.linalg.norm(q), np.linalg.norm(dq) ** 2])
+    hS = h @ S
+    sw = np.sign(hS) if switching == "sign" else np.tanh(hS / epsilon)
+    tau = -M0 @ (F_star + gains["lambda1"] * S + gains["lambda2"] * sig(S, gains["gamma"]) + (b_hat @ Phi) * sw)
+    return tau, S, np.linalg.norm(hS), Phi

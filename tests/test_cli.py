@@ -1,0 +1,69 @@
+"""The ansftsmc command line and the examples, run as a user would (subprocesses)."""
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from cosim.results import read_csv
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "cosim", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_run_writes_results_and_figures(fmu_dir, tmp_path):
+    done = cli("run", "paper", "--stop-time", "1", "--build-dir", str(fmu_dir), "--out", "o", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    result = read_csv(tmp_path / "o" / "results.csv")
+    assert result.dtype.names[0] == "time" and "controller.b_hat[3]" in result.dtype.names
+    assert len(result) == 1001 and result["time"][-1] == 1.0
+    figures = sorted(p.name for p in (tmp_path / "o").glob("*.png"))
+    assert figures == ["fig3_joint1_tracking.png", "fig4_joint2_tracking.png", "fig5_position_errors.png",
+                       "fig6_velocity_errors.png", "fig7_torques.png", "fig8_b_hat.png"]
+    assert "max|e| [5,end]" in done.stdout
+
+
+def test_run_with_settings_matches_the_api(fmu_dir, tmp_path):
+    from cosim import paper_system, simulate
+    done = cli("run", "--set", "controller.switching=tanh", "--set", "plant.m2=1.8", "--stop-time", "0.5",
+               "--no-plots", "--build-dir", str(fmu_dir), "--out", "o", "-q", cwd=tmp_path)
+    assert done.returncode == 0 and done.stdout == "", done.stderr
+    expected = simulate(paper_system(fmu_dir, parameters={"controller": {"switching": "tanh"}, "plant": {"m2": 1.8}}),
+                        stop_time=0.5)
+    got = read_csv(tmp_path / "o" / "results.csv")
+    np.testing.assert_array_equal(got["plant.q[2]"], expected["plant.q[2]"])
+
+
+def test_bad_parameter_is_a_one_line_error(fmu_dir, tmp_path):
+    done = cli("run", "--set", "controller.a=0.9", "--no-plots", "--build-dir", str(fmu_dir), cwd=tmp_path)
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+    assert "parameter a = 0.9 is out of range; it must lie in (1.0, inf)" in done.stderr
+
+
+def test_unknown_variable_is_reported_before_running(fmu_dir, tmp_path):
+    done = cli("run", "--set", "controller.k9=1", "--no-plots", "--build-dir", str(fmu_dir), cwd=tmp_path)
+    assert done.returncode == 2
+    assert "component 'controller'" in done.stderr and "has no variable 'k9'" in done.stderr
+
+
+def test_validate_command(fmu_dir, tmp_path):
+    done = cli("validate", "--build-dir", str(fmu_dir), cwd=tmp_path)
+    assert done.returncode == 0, done.stdout
+    assert done.stdout.count(": OK") == 3
+    broken = tmp_path / "broken.fmu"
+    broken.write_bytes(b"not a zip")
+    done = cli("validate", str(broken), cwd=tmp_path)
+    assert done.returncode == 1 and "problem" in done.stdout
+
+
+def test_readme_fmpy_example_runs(fmu_dir, tmp_path):
+    done = subprocess.run([sys.executable, str(ROOT / "examples" / "own_fmpy_loop.py"), str(fmu_dir)],
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    e1 = float(done.stdout.split("e1 = ")[1].split(" rad")[0])
+    assert abs(e1) < 0.1  # tanh law on a 20 % heavier link 2: tracks within 0.1 rad

@@ -1,0 +1,114 @@
+"""Bad input gets fmi2Error (or a warning) and a logged message naming the value and the range."""
+import math
+
+import pytest
+
+from fmi_helpers import ERROR, OK, WARNING, Instance
+
+
+@pytest.mark.parametrize("fmu, name, value, expected", [
+    ("ANSFTSMC", "a", 1.0, "parameter a = 1.0 is out of range; it must lie in (1.0, inf)"),
+    ("ANSFTSMC", "a", 0.5, "parameter a = 0.5 is out of range; it must lie in (1.0, inf)"),
+    ("ANSFTSMC", "gamma", 1.0, "parameter gamma = 1.0 is out of range; it must lie in (0.0, 1.0)"),
+    ("ANSFTSMC", "gamma", 0.0, "parameter gamma = 0.0 is out of range; it must lie in (0.0, 1.0)"),
+    ("ANSFTSMC", "k1", -2.5, "parameter k1 = -2.5 is out of range; it must lie in (0.0, inf)"),
+    ("ANSFTSMC", "lambda2", 0.0, "parameter lambda2 = 0.0 is out of range; it must lie in (0.0, inf)"),
+    ("ANSFTSMC", "eta", math.nan, "parameter eta = nan is out of range; it must lie in (0.0, inf)"),
+    ("ANSFTSMC", "m", math.inf, "parameter m = inf is out of range; it must lie in (0.0, inf)"),
+    ("ANSFTSMC", "b_hat_start[2]", 0.0, "parameter b_hat_start[2] = 0.0 is out of range; it must lie in (0.0, inf)"),
+    ("ANSFTSMC", "epsilon", 0.0, "parameter epsilon = 0.0 is out of range; it must lie in (0.0, inf)"),
+    ("ANSFTSMC", "m2", -1.2, "parameter m2 = -1.2 is out of range; it must lie in (0.0, inf)"),
+    ("TwoLinkArm", "l1", 0.0, "parameter l1 = 0.0 is out of range; it must lie in (0.0, inf)"),
+    ("TwoLinkArm", "m1", -0.5, "parameter m1 = -0.5 is out of range; it must lie in (0.0, inf)"),
+    ("TwoLinkArm", "J2", 0.0, "parameter J2 = 0.0 is out of range; it must lie in (0.0, inf)"),
+    ("TwoLinkArm", "max_internal_step", 0.0,
+     "parameter max_internal_step = 0.0 is out of range; it must lie in (0.0, inf)"),
+])
+def test_bad_parameter_fails_initialisation_with_error(fmu_dir, fmu, name, value, expected):
+    instance = Instance(fmu_dir / f"{fmu}.fmu")
+    assert instance.initialize({name: value}) == ERROR
+    assert instance.errors() == [expected]
+    # the instance is now in the error state: stepping is refused, with a message
+    assert instance.do_step(0.0, 1e-3) == ERROR
+    assert "error state" in instance.errors()[-1]
+    instance.free()
+    # and a fresh instance in the same process works
+    fresh = Instance(fmu_dir / f"{fmu}.fmu")
+    assert fresh.initialize() == OK and fresh.do_step(0.0, 1e-3) == OK
+    fresh.free()
+
+
+def test_all_bad_parameters_are_reported_at_once(fmu_dir):
+    instance = Instance(fmu_dir / "ANSFTSMC.fmu")
+    assert instance.initialize({"a": 0.9, "gamma": 2.0}) == ERROR
+    assert [m.split(" = ")[0] for m in instance.errors()] == ["parameter a", "parameter gamma"]
+    instance.free()
+
+
+def test_bad_switching_enumeration(fmu_dir):
+    instance = Instance(fmu_dir / "ANSFTSMC.fmu")
+    assert instance.initialize(integers={"switching": 3}) == ERROR
+    assert instance.errors() == ["parameter switching = 3 is invalid; allowed values: 1 (sign), 2 (tanh)"]
+    instance.free()
+
+
+@pytest.mark.parametrize("name, value, expected", [
+    ("k1", 6.0, "parameter k1 = 6.0 is outside the recommended range [0.5, 5.0]; running anyway"),
+    ("a", 2.5, "parameter a = 2.5 is outside the recommended range [1.1, 2.0]; running anyway"),
+    ("m", 0.5, "parameter m = 0.5 is outside the recommended range [5e-05, 0.1]; running anyway"),
+])
+def test_outside_recommended_range_warns_and_runs(fmu_dir, name, value, expected):
+    instance = Instance(fmu_dir / "ANSFTSMC.fmu")
+    assert instance.initialize({name: value}) == WARNING
+    assert [text for level, text in instance.messages if level == "Warning"] == [expected]
+    assert instance.do_step(0.0, 1e-3) == OK
+    instance.free()
+
+
+@pytest.mark.parametrize("fmu, name", [("ANSFTSMC", "q[1]"), ("ANSFTSMC", "ddq_ref[2]"),
+                                       ("TwoLinkArm", "tau[2]"), ("TwoLinkArm", "tau_ext[1]")])
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_non_finite_input_makes_do_step_fail(fmu_dir, fmu, name, value):
+    instance = Instance(fmu_dir / f"{fmu}.fmu")
+    assert instance.initialize() == OK
+    assert instance.set_real({name: value}) == OK
+    assert instance.do_step(0.0, 1e-3) == ERROR
+    assert instance.errors() == [f"fmi2DoStep at t = 0.0: input {name} = {value!r} is not finite;"
+                                 " inputs must be finite numbers"]
+    instance.free()
+
+
+@pytest.mark.parametrize("h", [0.0, -1e-3, math.nan])
+def test_invalid_step_size(fmu_dir, h):
+    instance = Instance(fmu_dir / "TwoLinkArm.fmu")
+    assert instance.initialize() == OK
+    assert instance.do_step(0.0, h) == ERROR
+    assert instance.errors() == [f"fmi2DoStep: communicationStepSize = {h!r} is invalid; it must be a finite number > 0"]
+    instance.free()
+
+
+def test_wrong_state_and_unknown_value_reference(fmu_dir):
+    instance = Instance(fmu_dir / "ANSFTSMC.fmu")
+    assert instance.do_step(0.0, 1e-3) == ERROR
+    assert instance.errors()[-1] == ("fmi2DoStep is not allowed in the instantiated state"
+                                     " (allowed in: step mode)")
+    instance.free()
+    instance = Instance(fmu_dir / "ANSFTSMC.fmu")
+    assert instance.initialize() == OK
+    assert instance.set_real({"k1": 3.0}) == ERROR
+    assert instance.errors()[-1] == ("fmi2SetReal: cannot set k1 in the step mode state:"
+                                     " fixed parameters can only be set before fmi2ExitInitializationMode")
+    instance.free()
+    instance = Instance(fmu_dir / "ANSFTSMC.fmu")
+    instance.vr["nonexistent"] = 999
+    assert instance.get_real(["nonexistent"])[0] == ERROR
+    assert instance.errors()[-1].startswith("fmi2GetReal: unknown value reference in [999];")
+    instance.free()
+
+
+def test_setting_an_output_is_refused(fmu_dir):
+    instance = Instance(fmu_dir / "TwoLinkArm.fmu")
+    assert instance.initialize() == OK
+    assert instance.set_real({"q[1]": 0.0}) == ERROR
+    assert instance.errors()[-1] == "fmi2SetReal: cannot set q[1] in the step mode state: outputs cannot be set"
+    instance.free()

@@ -1,0 +1,156 @@
+"""Model descriptions that validate, reproducible builds, FMU state, several instances."""
+import ctypes
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from cosim.build import MODELS, build_fmu
+from fmi_helpers import OK, Instance
+
+MODEL_NAMES = sorted(MODELS)
+
+
+@pytest.mark.parametrize("model", MODEL_NAMES)
+def test_model_description_validates_clean(fmu_dir, model):
+    assert validate_fmu(str(fmu_dir / f"{model}.fmu")) == []
+
+
+@pytest.mark.parametrize("model", MODEL_NAMES)
+def test_fmpy_simulate_fmu_with_validation(fmu_dir, model):
+    result = simulate_fmu(str(fmu_dir / f"{model}.fmu"), stop_time=0.05, output_interval=1e-3)
+    assert len(result) == 51 and np.isfinite(result.view((float, len(result.dtype.names)))).all()
+
+
+@pytest.mark.parametrize("model", MODEL_NAMES)
+def test_units_descriptions_and_default_experiment(fmu_dir, model):
+    md = read_model_description(str(fmu_dir / f"{model}.fmu"))
+    units = {u.name: u for u in md.unitDefinitions}
+    experiment = md.defaultExperiment
+    assert (float(experiment.startTime), float(experiment.stopTime), float(experiment.stepSize)) == (0, 10, 0.001)
+    for v in md.modelVariables:
+        assert v.description and len(v.description) > 10, v.name
+        if v.type == "Real":
+            assert v.unit in units and v.declaredType is not None, v.name
+            if v.unit.startswith("rad"):
+                assert v.displayUnit == v.unit.replace("rad", "deg"), v.name
+    for u in units.values():
+        assert u.baseUnit is not None
+    rad = units.get("rad")
+    if rad is not None:
+        assert rad.baseUnit.rad == 1 and rad.displayUnits[0].factor == pytest.approx(57.29577951308232)
+    assert all(u.dependencies == [] for u in md.outputs)  # outputs change only in doStep
+
+
+def test_builds_are_reproducible(tmp_path):
+    first = build_fmu("ANSFTSMC", tmp_path / "a", log=lambda *_: None)
+    second = build_fmu("ANSFTSMC", tmp_path / "b", force=True, log=lambda *_: None)
+    assert first.read_bytes() == second.read_bytes()
+    with zipfile.ZipFile(first) as archive:
+        text = archive.read("modelDescription.xml").decode()
+    assert "generationDateAndTime" not in text and 'generationTool="ansftsmc-fmu' in text
+
+
+def test_up_to_date_fmus_are_not_rebuilt(fmu_dir):
+    before = (fmu_dir / "TwoLinkArm.fmu").stat().st_mtime_ns
+    build_fmu("TwoLinkArm", fmu_dir, log=lambda *_: None)
+    assert (fmu_dir / "TwoLinkArm.fmu").stat().st_mtime_ns == before
+
+
+def _closed_loop_instances(fmu_dir):
+    controller = Instance(fmu_dir / "ANSFTSMC.fmu", "controller")
+    arm = Instance(fmu_dir / "TwoLinkArm.fmu", "arm")
+    assert controller.initialize() == OK and arm.initialize() == OK
+    return controller, arm
+
+
+def _step_loop(controller, arm, t0, n, h=1e-3):
+    """A tiny hand-written loop: constant reference, controller then arm."""
+    outputs = []
+    for k in range(n):
+        t = t0 + k * h
+        _, state = arm.get_real(["q[1]", "q[2]", "dq[1]", "dq[2]"])
+        assert controller.set_real({"q[1]": state[0], "q[2]": state[1], "dq[1]": state[2], "dq[2]": state[3],
+                                    "q_ref[1]": 1.2, "q_ref[2]": 1.3}) == OK
+        assert controller.do_step(t, h) == OK
+        _, tau = controller.get_real(["tau[1]", "tau[2]", "b_hat[1]", "b_hat[2]", "b_hat[3]"])
+        assert arm.set_real({"tau[1]": tau[0], "tau[2]": tau[1]}) == OK
+        assert arm.do_step(t, h) == OK
+        outputs.append(arm.get_real(["q[1]", "q[2]", "dq[1]", "ddq[2]"])[1] + tau)
+    return np.array(outputs)
+
+
+def test_get_and_set_fmu_state_gives_bit_identical_reruns(fmu_dir):
+    controller, arm = _closed_loop_instances(fmu_dir)
+    _step_loop(controller, arm, 0.0, 3000)
+    states = []
+    for instance in (controller, arm):
+        state = ctypes.c_void_p()
+        assert instance.status("fmi2GetFMUstate", ctypes.byref(state)) == OK
+        states.append(state)
+    first = _step_loop(controller, arm, 3.0, 2000)
+    for instance, state in zip((controller, arm), states):
+        assert instance.status("fmi2SetFMUstate", state) == OK
+    second = _step_loop(controller, arm, 3.0, 2000)
+    np.testing.assert_array_equal(first, second)
+    assert np.ptp(first[:, 5]) > 0  # b_hat really evolves over the re-run
+    controller.free()
+    arm.free()
+
+
+def test_serialized_state_continues_identically_in_a_fresh_instance(fmu_dir):
+    controller, arm = _closed_loop_instances(fmu_dir)
+    _step_loop(controller, arm, 0.0, 1500)
+    blobs = []
+    for instance in (controller, arm):
+        state = ctypes.c_void_p()
+        size = ctypes.c_size_t()
+        assert instance.status("fmi2GetFMUstate", ctypes.byref(state)) == OK
+        assert instance.status("fmi2SerializedFMUstateSize", state, ctypes.byref(size)) == OK
+        buffer = (ctypes.c_char * size.value)()
+        assert instance.status("fmi2SerializeFMUstate", state, buffer, size) == OK
+        blobs.append(bytes(buffer))
+    expected = _step_loop(controller, arm, 1.5, 1000)
+    controller.free()
+    arm.free()
+    controller, arm = _closed_loop_instances(fmu_dir)
+    for instance, blob in zip((controller, arm), blobs):
+        state = ctypes.c_void_p()
+        buffer = (ctypes.c_char * len(blob)).from_buffer_copy(blob)
+        assert instance.status("fmi2DeSerializeFMUstate", buffer, len(blob), ctypes.byref(state)) == OK
+        assert instance.status("fmi2SetFMUstate", state) == OK
+    np.testing.assert_array_equal(_step_loop(controller, arm, 1.5, 1000), expected)
+    controller.free()
+    arm.free()
+
+
+def test_two_instances_with_different_parameters_stepped_alternately(fmu_dir):
+    def run(instance, n):
+        out = []
+        for k in range(n):
+            assert instance.set_real({"tau[1]": 30.0, "tau[2]": 10.0}) == OK
+            assert instance.do_step(k * 1e-3, 1e-3) == OK
+            out.append(instance.get_real(["q[1]", "q[2]"])[1])
+        return np.array(out)
+
+    alone = []
+    for m2 in (1.5, 2.5):
+        instance = Instance(fmu_dir / "TwoLinkArm.fmu", f"alone{m2}")
+        assert instance.initialize({"m2": m2}) == OK
+        alone.append(run(instance, 500))
+        instance.free()
+    a, b = Instance(fmu_dir / "TwoLinkArm.fmu", "a"), Instance(fmu_dir / "TwoLinkArm.fmu", "b")
+    assert a.initialize({"m2": 1.5}) == OK and b.initialize({"m2": 2.5}) == OK
+    together_a, together_b = [], []
+    for k in range(500):
+        for instance, out in ((a, together_a), (b, together_b)):
+            assert instance.set_real({"tau[1]": 30.0, "tau[2]": 10.0}) == OK
+            assert instance.do_step(k * 1e-3, 1e-3) == OK
+            out.append(instance.get_real(["q[1]", "q[2]"])[1])
+    np.testing.assert_array_equal(np.array(together_a), alone[0])
+    np.testing.assert_array_equal(np.array(together_b), alone[1])
+    assert np.max(np.abs(alone[0] - alone[1])) > 1e-3
+    a.free()
+    b.free()

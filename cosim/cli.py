@@ -81,8 +81,9 @@ def command_run(args):
     log = (lambda *_: None) if args.quiet else print
     build_all(args.build_dir, log=log)
     system = paper_system(args.build_dir)
+    settings = parse_settings(args.set)
     result = simulate(system, stop_time=args.stop_time, step_size=args.step_size,
-                      parameters=parse_settings(args.set), master=args.master,
+                      parameters=settings, master=args.master,
                       progress=_progress_printer(args.quiet))
     out = Path(args.out or Path("out") / args.scenario)
     out.mkdir(parents=True, exist_ok=True)
@@ -90,7 +91,8 @@ def command_run(args):
     log(f"wrote {out / 'results.csv'} ({len(result)} rows)")
     if not args.no_plots:
         from cosim.plots import paper_figures
-        for path in paper_figures(result, out):
+        label = f"ANSFTSMC, {settings.get('controller', {}).get('switching', 'sign')}"
+        for path in paper_figures(result, out, label=label):
             log(f"wrote {path}")
     if not args.quiet:
         t = result["time"]

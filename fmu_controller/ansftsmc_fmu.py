@@ -40,8 +40,8 @@ class ANSFTSMC(FmuSlave):
         declare_controller_interface(self)
         self.output("b_hat", [0.1, 0.1, 0.1], ["BoundRate", "BoundPerAngle", "BoundPerSquaredRate"],
                     ["Adaptive estimate of b1 (constant bound of the lumped uncertainty), eq. (23)",
-                     "Adaptive estimate of b2 (bound per unit ||q||), eq. (23)",
-                     "Adaptive estimate of b3 (bound per unit ||dq||^2), eq. (23)"])
+                     "Adaptive estimate of b2 (bound per unit norm of q), eq. (23)",
+                     "Adaptive estimate of b3 (bound per unit squared norm of dq), eq. (23)"])
         paper = Gains()
         recommended_gain = closed_interval(0.5, 5.0)
         self.parameter("k1", paper.k1, "Frequency", "Surface gain k1 in z = e2 + k1 e1, eqs. (11), (16)",

@@ -37,7 +37,8 @@ class TwoLinkArm(FmuSlave):
     def declare(self):
         self.input("tau", [0.0, 0.0], "Torque", "Drive torque on joint {i} from the controller")
         self.input("tau_ext", [0.0, 0.0], "Torque", "Extra external torque on joint {i} (added to tau)")
-        self.output("q", [1.0, 0.5], "Angle", "Joint {i} angle (joint 1 from the horizontal, joint 2 relative to link 1)")
+        self.output("q", [1.0, 0.5], "Angle", ["Joint 1 angle, measured from the horizontal",
+                                               "Joint 2 angle, measured relative to link 1"])
         self.output("dq", [0.0, 0.0], "AngularVelocity", "Joint {i} angular velocity")
         self.output("ddq", [0.0, 0.0], "AngularAcceleration",
                     "Joint {i} angular acceleration at the end of the step, under the torque held over it")

@@ -36,6 +36,8 @@ MODELS = {
     "TwoLinkArm": ("fmu_plant.two_link_arm", "TwoLinkArm"),
     "ANSFTSMC": ("fmu_controller.ansftsmc_fmu", "ANSFTSMC"),
     "PaperTrajectory": ("fmu_controller.paper_trajectory", "PaperTrajectory"),
+    "NSTSMC": ("fmu_controller.nstsmc_fmu", "NSTSMC"),
+    "NSFTSMC": ("fmu_controller.nsftsmc_fmu", "NSFTSMC"),
 }
 
 _IMPORT = re.compile(r"^(\s*)(from|import) (" + "|".join(RUNTIME_PACKAGES) + r")\b", re.MULTILINE)

@@ -13,6 +13,9 @@ EXAMPLES = {
     "build": """examples:
   ansftsmc build              # build what is missing or stale into build/fmus/
   ansftsmc build --force""",
+    "compare": """examples:
+  ansftsmc compare                 # all controllers, out/compare/metrics.md and Figs. 9-18
+  ansftsmc compare --no-plots --stop-time 5""",
     "validate": """examples:
   ansftsmc validate                       # the project's FMUs (built if needed)
   ansftsmc validate my/Other.fmu""",
@@ -96,11 +99,30 @@ def command_run(args):
             log(f"wrote {path}")
     if not args.quiet:
         t = result["time"]
-        print(f"{'joint':>5} {'max|e| [5,end] rad':>19} {'t_conv(0.01) s':>15} {'max|tau| N.m':>13} {'TV(tau) N.m':>12}")
+        print(f"{'joint':>5} {'max|e|(t>=5) rad':>19} {'t_conv(0.01) s':>15} {'max|tau| N.m':>13} {'TV(tau) N.m':>12}")
         for i in (1, 2):
             m = tracking_metrics(t, joint_errors(result, i), result[f"controller.tau[{i}]"])
-            print(f"{i:>5} {m['max|e|[5,end]']:>19.3e} {m['t_conv(0.01)']:>15.3f} {m['max|tau|']:>13.2f}"
+            print(f"{i:>5} {m['max|e|(t>=5)']:>19.3e} {m['t_conv(0.01)']:>15.3f} {m['max|tau|']:>13.2f}"
                   f" {m['TV(tau)']:>12.1f}")
+    return 0
+
+
+def command_compare(args):
+    from cosim.build import build_all
+    from cosim.compare import comparison_figures, compare, write_metrics
+
+    log = (lambda *_: None) if args.quiet else print
+    build_all(args.build_dir, log=log)
+    results, rows = compare(args.build_dir, stop_time=args.stop_time, step_size=args.step_size,
+                            progress=None if args.quiet else (lambda label: print(f"running {label}")))
+    out = Path(args.out)
+    csv_path, md_path = write_metrics(rows, out)
+    log(f"wrote {csv_path} and {md_path}")
+    if not args.no_plots:
+        for path in comparison_figures(results, out):
+            log(f"wrote {path}")
+    if not args.quiet:
+        print(md_path.read_text())
     return 0
 
 
@@ -163,6 +185,12 @@ def make_parser():
     p.add_argument("--master", choices=["gauss-seidel", "jacobi"], default="gauss-seidel",
                    help="co-simulation algorithm (default: gauss-seidel)")
     p.add_argument("--out", help="output folder (default: out/<scenario>)")
+    p.add_argument("--no-plots", action="store_true", help="write no figures")
+    p = add("compare", "Co-simulate the paper's comparisons (Figs. 9-18); write metrics.csv, metrics.md and figures.",
+            command_compare)
+    p.add_argument("--stop-time", type=float, default=10.0, help="stop time in s (default: 10)")
+    p.add_argument("--step-size", type=float, default=1e-3, help="communication step in s (default: 0.001)")
+    p.add_argument("--out", default=str(Path("out") / "compare"), help="output folder (default: out/compare)")
     p.add_argument("--no-plots", action="store_true", help="write no figures")
     p = add("validate", "Validate FMUs with fmpy; exit 1 if any has a problem.", command_validate)
     p.add_argument("fmus", nargs="*", help="FMU files (default: the project's FMUs)")

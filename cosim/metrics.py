@@ -69,7 +69,7 @@ def tracking_metrics(t, e, tau):
     """All metrics of one joint as a dict (names as in ``metrics.csv``)."""
     return {
         "IAE": iae(t, e), "ISE": ise(t, e), "ITAE": itae(t, e),
-        "RMS[2,end]": rms(t, e, 2.0), "max|e|[5,end]": max_abs(t, e, 5.0),
+        "RMS(t>=2)": rms(t, e, 2.0), "max|e|(t>=5)": max_abs(t, e, 5.0),
         "t_conv(0.01)": convergence_time(t, e, 0.01),
         "max|tau|": float(np.max(np.abs(tau))), "TV(tau)": total_variation(tau),
         "energy": control_energy(t, tau),

@@ -1,34 +1,21 @@
 """``ANSFTSMC.fmu``: the law of :mod:`fmu_controller.ansftsmc` as a sampled-data controller.
 
-In each ``fmi2DoStep(t_k, h)`` the law is evaluated once on the inputs present
-at ``t_k`` (the reference and the arm's state at that instant); the torque
-``tau_k`` is the output held over ``[t_k, t_k + h]``, with no computation delay.
-The adaptive gain b_hat is integrated over the same step exactly, with ``||h S||``
-and Phi held (see :func:`fmu_controller.ansftsmc.adaptive_gain_update`), so
-after the step the output b_hat belongs to ``t_k + h``.
+Timing as in :mod:`fmu_controller.controller_fmu`.  The adaptive gain b_hat is
+integrated over each step exactly, with ``||h S||`` and Phi held (see
+:func:`fmu_controller.ansftsmc.adaptive_gain_update`), so after
+``fmi2DoStep(t_k, h)`` the output b_hat belongs to ``t_k + h``; ``tau_k`` uses
+``b_hat(t_k)``.
 """
-from fmu_common.slave import FmuSlave, closed_interval, open_interval, positive
-from fmu_controller.ansftsmc import SIGN, TANH, Gains, adaptive_gain_update, control_torque
-from fmu_plant.dynamics import NOMINAL_ARM
-from fmu_plant.two_link_arm import declare_arm_parameters, read_arm_parameters
+from fmu_common.slave import closed_interval, open_interval, positive
+from fmu_controller.ansftsmc import SIGN, Gains, adaptive_gain_update, control_torque
+from fmu_controller.controller_fmu import SampledController
 
 SWITCHING_ITEMS = (("sign", "sgn(S_i h_i), the discontinuous law (22) the paper simulates"),
                    ("tanh", "tanh(S_i h_i / epsilon), the chattering-free law (39) when epsilon = 1"))
+B_HAT_TYPES = ["BoundRate", "BoundPerAngle", "BoundPerSquaredRate"]
 
 
-def declare_controller_interface(slave):
-    """Inputs and the torque output shared by every controller FMU of the project."""
-    slave.input("q_ref", [0.0, 0.0], "Angle", "Reference angle of joint {i}")
-    slave.input("dq_ref", [0.0, 0.0], "AngularVelocity", "Reference angular velocity of joint {i}")
-    slave.input("ddq_ref", [0.0, 0.0], "AngularAcceleration", "Reference angular acceleration of joint {i}")
-    slave.input("q", [0.0, 0.0], "Angle", "Measured angle of joint {i}")
-    slave.input("dq", [0.0, 0.0], "AngularVelocity", "Measured angular velocity of joint {i}")
-    slave.output("tau", [0.0, 0.0], "Torque",
-                 "Commanded torque on joint {i}, held over the communication step", variability="discrete")
-    slave.output("S", [0.0, 0.0], "Angle", "Sliding variable S_{i} at the last sample", variability="discrete")
-
-
-class ANSFTSMC(FmuSlave):
+class ANSFTSMC(SampledController):
     """Adaptive non-singular fast terminal sliding mode controller, Yang et al. (2022), eqs. (11)-(23), (39)."""
 
     model_description_text = ("Adaptive non-singular fast terminal sliding mode controller of Yang et al.,"
@@ -36,9 +23,8 @@ class ANSFTSMC(FmuSlave):
                               " sampled, torque held over each communication step")
     state_attributes = ("b_hat_state",)
 
-    def declare(self):
-        declare_controller_interface(self)
-        self.output("b_hat", [0.1, 0.1, 0.1], ["BoundRate", "BoundPerAngle", "BoundPerSquaredRate"],
+    def declare_law(self):
+        self.output("b_hat", [0.1, 0.1, 0.1], B_HAT_TYPES,
                     ["Adaptive estimate of b1 (constant bound of the lumped uncertainty), eq. (23)",
                      "Adaptive estimate of b2 (bound per unit norm of q), eq. (23)",
                      "Adaptive estimate of b3 (bound per unit squared norm of dq), eq. (23)"])
@@ -60,36 +46,30 @@ class ANSFTSMC(FmuSlave):
                        valid=positive(), recommended=closed_interval(0.02, 0.2))
         self.parameter("m", paper.m, "Gain", "Leakage (sigma-modification) m of the adaptive law, eq. (23)",
                        valid=positive(), recommended=closed_interval(0.00005, 0.1))
-        self.parameter("b_hat_start", [0.1, 0.1, 0.1], ["BoundRate", "BoundPerAngle", "BoundPerSquaredRate"],
+        self.parameter("b_hat_start", [0.1, 0.1, 0.1], B_HAT_TYPES,
                        "Initial value of b_hat[{i}] (must be > 0; not given by the paper)", valid=positive())
         self.enumeration_parameter("switching", SIGN, "SwitchingFunction", SWITCHING_ITEMS,
                                    "Switching function: sign = law (22), tanh = law (39)")
         self.parameter("epsilon", 1.0, "Gain",
                        "Boundary-layer width of the tanh switching, tanh(S_i h_i / epsilon); 1 = eq. (39)",
                        valid=positive())
-        declare_arm_parameters(self, NOMINAL_ARM, "nominal model M0, C0, G0 of the controller")
         self.b_hat_state = [0.1, 0.1, 0.1]
 
-    def read_parameters(self):
+    def read_law_parameters(self):
         self.gains = Gains(*(self.value(name) for name in Gains._fields))
-        self.nominal = read_arm_parameters(self)
         self.function = self.value("switching")
         self.epsilon = self.value("epsilon")
 
-    def _evaluate(self):
-        law = control_torque(self.vector("q"), self.vector("dq"), self.vector("q_ref"),
-                             self.vector("dq_ref"), self.vector("ddq_ref"), self.b_hat_state,
-                             self.gains, self.nominal, self.function, self.epsilon)
-        self.set_vector("tau", law.tau)
-        self.set_vector("S", law.S)
-        return law
+    def law(self, q, dq, q_ref, dq_ref, ddq_ref):
+        out = control_torque(q, dq, q_ref, dq_ref, ddq_ref, self.b_hat_state, self.gains, self.nominal,
+                             self.function, self.epsilon)
+        return out.tau, out.S, out
 
     def compute_initial_outputs(self):
         self.b_hat_state = self.vector("b_hat_start")
         self.set_vector("b_hat", self.b_hat_state)
-        self._evaluate()
+        super().compute_initial_outputs()
 
-    def step(self, t, h):
-        law = self._evaluate()
-        self.b_hat_state = adaptive_gain_update(law.hs_norm, law.phi, self.b_hat_state, self.gains, h)
+    def advance(self, out, h):
+        self.b_hat_state = adaptive_gain_update(out.hs_norm, out.phi, self.b_hat_state, self.gains, h)
         self.set_vector("b_hat", self.b_hat_state)

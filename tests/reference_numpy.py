@@ -67,3 +67,40 @@ def ansftsmc(q, dq, qd, dqd, ddqd, b_hat, gains=PAPER_GAINS, nominal=NOMINAL, sw
     sw = np.sign(hS) if switching == "sign" else np.tanh(hS / epsilon)
     tau = -M0 @ (F_star + gains["lambda1"] * S + gains["lambda2"] * sig(S, gains["gamma"]) + (b_hat @ Phi) * sw)
     return tau, S, np.linalg.norm(hS), Phi
+
+
+def nstsmc(q, dq, qd, dqd, ddqd, C1=(2.5, 2.5), mu1=3.0, mu2=5.0, b=(2.0, 0.5, 0.3), nominal=NOMINAL,
+           printed=False, regularization=1e-9):
+    """Feng et al. 2002 (paper eqs. 41-42), with Feng's gain on u1 unless ``printed``."""
+    r = mu2 / mu1
+    C1 = np.diag(C1)
+    e1, e2 = q - qd, dq - dqd
+    s = e1 + C1 @ sig(e2, r)
+    M0 = M(q, nominal)
+    M0_inv = np.linalg.inv(M0)
+    tau0 = C(q, dq, nominal) @ dq + G(q, nominal) + M0 @ ddqd
+    u0 = -(1 / r) * M0 @ np.linalg.inv(C1) @ sig(e2, 2 - r)
+    if printed:
+        w = (s @ C1 @ np.diag(np.abs(e2) ** (r - 1)) @ M0_inv)
+        u1 = -(1 / r) * w / (np.linalg.norm(w) + regularization)
+    else:
+        A = r * C1 @ np.diag(np.abs(e2) ** (r - 1)) @ M0_inv
+        w = s @ A
+        rho = b[0] + b[1] * np.linalg.norm(q) + b[2] * np.linalg.norm(dq) ** 2
+        u1 = -w * np.linalg.norm(s) * np.linalg.norm(A, 2) * rho / (w @ w + regularization)
+    return tau0 + u0 + u1, s
+
+
+def nsftsmc(q, dq, qd, dqd, ddqd, Gamma1=(2.0, 2.0), Gamma2=(5 / 3, 5 / 3), z1=1.0, z2=2.0, delta=0.01,
+            b=(2.0, 0.5, 0.3), nominal=NOMINAL):
+    """After Yang & Yang 2011 (paper eqs. 43-45)."""
+    G1, G2 = np.array(Gamma1), np.array(Gamma2)
+    e1, e2 = q - qd, dq - dqd
+    S = e1 + sig(e1, G1) + sig(e2, G2)
+    M0 = M(q, nominal)
+    F = -np.linalg.solve(M0, C(q, dq, nominal) @ dq + G(q, nominal)) - ddqd
+    rho = np.linalg.norm(np.linalg.inv(M0), 2) * (b[0] + b[1] * np.linalg.norm(q) + b[2] * np.linalg.norm(dq))
+    unit = S / (np.linalg.norm(S) + delta) if np.linalg.norm(S) > 0 else np.zeros(2)
+    correction = np.linalg.inv(np.diag(G2)) @ (np.eye(2) + np.diag(G1) @ np.diag(np.abs(e1) ** (G1 - 1))) @ sig(e2, 2 - G2)
+    tau = -M0 @ (z2 * S + (rho + z1) * unit + F + correction)
+    return tau, S

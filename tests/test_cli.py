@@ -24,7 +24,7 @@ def test_run_writes_results_and_figures(fmu_dir, tmp_path):
     figures = sorted(p.name for p in (tmp_path / "o").glob("*.png"))
     assert figures == ["fig3_joint1_tracking.png", "fig4_joint2_tracking.png", "fig5_position_errors.png",
                        "fig6_velocity_errors.png", "fig7_torques.png", "fig8_b_hat.png"]
-    assert "max|e| [5,end]" in done.stdout
+    assert "max|e|(t>=5)" in done.stdout
 
 
 def test_run_with_settings_matches_the_api(fmu_dir, tmp_path):
@@ -54,7 +54,8 @@ def test_unknown_variable_is_reported_before_running(fmu_dir, tmp_path):
 def test_validate_command(fmu_dir, tmp_path):
     done = cli("validate", "--build-dir", str(fmu_dir), cwd=tmp_path)
     assert done.returncode == 0, done.stdout
-    assert done.stdout.count(": OK") == 3
+    from cosim.build import MODELS
+    assert done.stdout.count(": OK") == len(MODELS)
     broken = tmp_path / "broken.fmu"
     broken.write_bytes(b"not a zip")
     done = cli("validate", str(broken), cwd=tmp_path)

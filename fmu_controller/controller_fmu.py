@@ -1,0 +1,58 @@
+"""What every controller FMU of the project shares: its interface and the sampled-data timing.
+
+In each ``fmi2DoStep(t_k, h)`` a controller evaluates its law once on the
+inputs present at ``t_k`` (the reference and the arm's state at that instant)
+and outputs the torque ``tau_k``, held over ``[t_k, t_k + h]``, with no
+computation delay.  Same inputs, outputs and units for every controller, so a
+user swaps controllers by changing one FMU file name.
+"""
+from fmu_common.slave import FmuSlave
+from fmu_plant.dynamics import NOMINAL_ARM
+from fmu_plant.two_link_arm import declare_arm_parameters, read_arm_parameters
+
+
+class SampledController(FmuSlave):
+    """Base of the controller FMUs: declares the interface; subclasses implement :meth:`law`."""
+
+    def declare(self):
+        self.input("q_ref", [0.0, 0.0], "Angle", "Reference angle of joint {i}")
+        self.input("dq_ref", [0.0, 0.0], "AngularVelocity", "Reference angular velocity of joint {i}")
+        self.input("ddq_ref", [0.0, 0.0], "AngularAcceleration", "Reference angular acceleration of joint {i}")
+        self.input("q", [0.0, 0.0], "Angle", "Measured angle of joint {i}")
+        self.input("dq", [0.0, 0.0], "AngularVelocity", "Measured angular velocity of joint {i}")
+        self.output("tau", [0.0, 0.0], "Torque",
+                    "Commanded torque on joint {i}, held over the communication step", variability="discrete")
+        self.output("S", [0.0, 0.0], "Angle", "Sliding variable S_{i} at the last sample", variability="discrete")
+        self.declare_law()
+        declare_arm_parameters(self, NOMINAL_ARM, "nominal model M0, C0, G0 of the controller")
+
+    def declare_law(self):
+        """Declare the law's own outputs and parameters."""
+        raise NotImplementedError
+
+    def read_parameters(self):
+        self.nominal = read_arm_parameters(self)
+        self.read_law_parameters()
+
+    def read_law_parameters(self):
+        """Cache the law's parameters."""
+
+    def law(self, q, dq, q_ref, dq_ref, ddq_ref):
+        """Return ``(tau, S, extra)`` for the inputs at the sample; ``extra`` goes to :meth:`advance`."""
+        raise NotImplementedError
+
+    def advance(self, extra, h):
+        """Integrate the law's internal state over the step (default: none)."""
+
+    def _evaluate(self):
+        tau, S, extra = self.law(self.vector("q"), self.vector("dq"), self.vector("q_ref"),
+                                 self.vector("dq_ref"), self.vector("ddq_ref"))
+        self.set_vector("tau", tau)
+        self.set_vector("S", S)
+        return extra
+
+    def compute_initial_outputs(self):
+        self._evaluate()
+
+    def step(self, t, h):
+        self.advance(self._evaluate(), h)

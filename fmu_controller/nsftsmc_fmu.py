@@ -1,0 +1,37 @@
+"""``NSFTSMC.fmu``: the comparison controller of :mod:`fmu_controller.nsftsmc` (paper eqs. 43-45)."""
+from fmu_common.slave import Interval, non_negative, open_interval, positive
+from fmu_controller.controller_fmu import SampledController
+from fmu_controller.nsftsmc import NSFTSMCGains, control_torque
+
+
+class NSFTSMC(SampledController):
+    """Non-singular fast terminal sliding mode controller after Yang & Yang (2011), the paper's Comparison B."""
+
+    model_description_text = ("Non-singular fast terminal sliding mode controller after Yang and Yang, IJRNC"
+                              " 2011 (Comparison B of Yang et al. 2022, eqs. (43)-(45)) for a two-link arm,"
+                              " with known uncertainty bounds; sampled, torque held over each step")
+
+    def declare_law(self):
+        paper = NSFTSMCGains()
+        self.parameter("Gamma1", list(paper.Gamma1), "Gain", "Diagonal entry {i} of the exponent Gamma1 (>= 1)",
+                       valid=Interval(1.0, None))
+        self.parameter("Gamma2", list(paper.Gamma2), "Gain", "Diagonal entry {i} of the exponent Gamma2 (1 < Gamma2 < 2)",
+                       valid=open_interval(1.0, 2.0))
+        self.parameter("z1", paper.z1, "Gain", "Gain varsigma_1 of the unit-vector term, eq. (43)", valid=non_negative())
+        self.parameter("z2", paper.z2, "Gain", "Gain varsigma_2 of the linear term, eq. (43)", valid=non_negative())
+        self.parameter("delta", paper.delta, "Gain",
+                       "Boundary delta of S/(|S| + delta); 0 reproduces the chattering of Fig. 18", valid=non_negative())
+        self.parameter("b0", paper.b0, "Gain", "Known uncertainty bound b0, eq. (44)", valid=non_negative())
+        self.parameter("b1", paper.b1, "Gain", "Known uncertainty bound b1 (per norm of q), eq. (44)",
+                       valid=non_negative())
+        self.parameter("b2", paper.b2, "Gain", "Known uncertainty bound b2 (per norm of dq), eq. (44)",
+                       valid=non_negative())
+
+    def read_law_parameters(self):
+        self.gains = NSFTSMCGains(tuple(self.vector("Gamma1")), tuple(self.vector("Gamma2")), self.value("z1"),
+                                  self.value("z2"), self.value("delta"), self.value("b0"), self.value("b1"),
+                                  self.value("b2"))
+
+    def law(self, q, dq, q_ref, dq_ref, ddq_ref):
+        tau, S = control_torque(q, dq, q_ref, dq_ref, ddq_ref, self.gains, self.nominal)
+        return tau, S, None

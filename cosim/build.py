@@ -40,6 +40,13 @@ MODELS = {
     "NSFTSMC": ("fmu_controller.nsftsmc_fmu", "NSFTSMC"),
 }
 
+#: models for the benchmarks only (not built by ``ansftsmc build``)
+BENCHMARK_MODELS = {
+    "ANSFTSMCFloor": ("fmu_controller.floor_models", "ANSFTSMCFloor"),
+    "TwoLinkArmFloor": ("fmu_controller.floor_models", "TwoLinkArmFloor"),
+    "PaperTrajectoryFloor": ("fmu_controller.floor_models", "PaperTrajectoryFloor"),
+}
+
 _IMPORT = re.compile(r"^(\s*)(from|import) (" + "|".join(RUNTIME_PACKAGES) + r")\b", re.MULTILINE)
 _FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 
@@ -103,7 +110,7 @@ def _stage(staging, model, digest):
             text = _IMPORT.sub(lambda m: f"{m.group(1)}{m.group(2)} {package}.{m.group(3)}",
                                source.read_text())
             (target / name / source.name).write_text(text)
-    module, class_name = MODELS[model]
+    module, class_name = {**MODELS, **BENCHMARK_MODELS}[model]
     # The module name is the file name: unique per model and sources, so that FMUs of
     # other versions can be loaded in the same process.
     script = staging / f"{model}_{digest}.py"
@@ -169,7 +176,7 @@ def build_fmu(model, build_dir=DEFAULT_BUILD_DIR, force=False, log=print):
     Parameters
     ----------
     model : str
-        One of :data:`MODELS`.
+        One of :data:`MODELS` or :data:`BENCHMARK_MODELS`.
     build_dir : path
         Folder to write the FMU to (created if missing).
     force : bool

@@ -139,6 +139,10 @@ class _Component:
         self._callbacks = callbacks  # keep the ctypes structure alive
         self.fmu.instantiate(callbacks=callbacks, loggingOn=False)
         self.fmu.setupExperiment(startTime=start_time)
+        # the C functions with fmpy's ctypes prototypes, called without its Python wrapper
+        self.get_real = self.fmu._functions["fmi2GetReal"]
+        self.set_real = self.fmu._functions["fmi2SetReal"]
+        self.do_step = self.fmu._functions["fmi2DoStep"]
 
     def set_value(self, name, value):
         variable = self.variable(name)
@@ -187,8 +191,17 @@ def _free(pointer):
     _libc.free(pointer)
 
 
+def _check(status, function):
+    if status > 1:  # worse than fmi2Warning
+        raise FMICallException(function=function, status=status)
+
+
 class _Transfer:
-    """Values moved from one source component to one target component in one call pair."""
+    """Values moved from one source component to one target component in one call pair.
+
+    The hot path calls the FMU's C functions directly (fmpy's ctypes prototypes,
+    without its Python wrapper) into buffers allocated once.
+    """
 
     def __init__(self, source, target, source_vrs, target_vrs):
         n = len(source_vrs)
@@ -198,12 +211,10 @@ class _Transfer:
         self.values = (ctypes.c_double * n)()
 
     def fetch(self):
-        fmu = self.source.fmu
-        fmu.fmi2GetReal(fmu.component, self.source_vrs, self.n, self.values)
+        _check(self.source.get_real(self.source.fmu.component, self.source_vrs, self.n, self.values), "fmi2GetReal")
 
     def deliver(self):
-        fmu = self.target.fmu
-        fmu.fmi2SetReal(fmu.component, self.target_vrs, self.n, self.values)
+        _check(self.target.set_real(self.target.fmu.component, self.target_vrs, self.n, self.values), "fmi2SetReal")
 
 
 def _check_system(system, components):
@@ -335,8 +346,7 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
                         if not jacobi:
                             transfer.fetch()
                         transfer.deliver()
-                    fmu = component.fmu
-                    fmu.fmi2DoStep(fmu.component, t, h, fmi2True)
+                    _check(component.do_step(component.fmu.component, t, h, fmi2True), "fmi2DoStep")
                 _record(data, k + 1, t + h, recorders)
                 if progress is not None and (k % 500 == 0 or k == n_steps - 1):
                     progress(k + 1, n_steps)
@@ -401,6 +411,6 @@ def _recorders(names, components):
 def _record(data, row, t, recorders):
     data[row, 0] = t
     for recorder in recorders:
-        fmu = recorder.component.fmu
-        fmu.fmi2GetReal(fmu.component, recorder.vrs, recorder.n, recorder.values)
+        component = recorder.component
+        _check(component.get_real(component.fmu.component, recorder.vrs, recorder.n, recorder.values), "fmi2GetReal")
         data[row, recorder.columns] = recorder.view

@@ -111,21 +111,38 @@ def control_torque(q, dq, q_ref, dq_ref, ddq_ref, b_hat, gains, nominal, functio
     ``tau = -M0 [F* + lambda1 S + lambda2 sig^gamma(S) + (b_hat . Phi) sw(S h)]`` with
     ``F* = F + Psi + k1 e2`` and ``F = -M0^-1 (C0 q' + G0) - qd''`` (eq. 6).  Multiplying
     out ``-M0 F`` gives ``C0 q' + G0 + M0 qd''``, so no inverse of M0 is needed.
+
+    Written out for two joints with scalar locals (this is the FMU's hot path); the
+    tests check it against the n-joint functions above and a numpy formulation.
     """
-    e1 = [x - r for x, r in zip(q, q_ref)]
-    e2 = [x - r for x, r in zip(dq, dq_ref)]
-    S = sliding_surface(e1, e2, gains)
-    h = surface_gain(e1, e2, gains)
-    psi = auxiliary_variable(e1, e2, gains)
-    phi = regressor(q, dq)
-    b_phi = sum(b * f for b, f in zip(b_hat, phi))
-    hs = [hi * si for hi, si in zip(h, S)]
-    hs_norm = math.sqrt(sum(x * x for x in hs))
-    k1, lambda1, lambda2, gamma = gains.k1, gains.lambda1, gains.lambda2, gains.gamma
-    # v = -qd'' + Psi + k1 e2 + lambda1 S + lambda2 sig^gamma(S) + (b.Phi) sw(S h)
-    v = [-a + p + k1 * x2 + lambda1 * s + lambda2 * sig(s, gamma) + b_phi * switching(x, function, epsilon)
-         for a, p, x2, s, x in zip(ddq_ref, psi, e2, S, hs)]
+    k1, k2, a = gains.k1, gains.k2, gains.a
+    e11, e12 = q[0] - q_ref[0], q[1] - q_ref[1]       # e1, eq. (5)
+    e21, e22 = dq[0] - dq_ref[0], dq[1] - dq_ref[1]   # e2
+    z1, z2 = e21 + k1 * e11, e22 + k1 * e12
+    az1, az2 = abs(z1), abs(z2)
+    inv_a = 1.0 / a
+    c_surface = k2 * a / (2.0 * a - 1.0)
+    # |z|^(1 - 1/a) once: h = k2 |z|^(1-1/a) (15); sig^(2-1/a)(z) = z |z|^(1-1/a);
+    # sig^(1/a)(z) = z / |z|^(1-1/a) (0 at z = 0)
+    p1, p2 = az1 ** (1.0 - inv_a), az2 ** (1.0 - inv_a)
+    s1, s2 = e11 + c_surface * z1 * p1, e12 + c_surface * z2 * p2           # S, eq. (11)
+    h1, h2 = k2 * p1, k2 * p2                                                # h, eq. (15)
+    c_psi = k1 * a / (2.0 * a - 1.0)
+    psi1 = (z1 / p1 / k2 if p1 else 0.0) + c_psi * z1                        # Psi, eq. (16)
+    psi2 = (z2 / p2 / k2 if p2 else 0.0) + c_psi * z2
+    phi = [1.0, math.sqrt(q[0] * q[0] + q[1] * q[1]), dq[0] * dq[0] + dq[1] * dq[1]]   # Phi, eq. (10)
+    b_phi = b_hat[0] * phi[0] + b_hat[1] * phi[1] + b_hat[2] * phi[2]
+    hs1, hs2 = h1 * s1, h2 * s2
+    if function == SIGN:
+        sw1, sw2 = (hs1 > 0.0) - (hs1 < 0.0), (hs2 > 0.0) - (hs2 < 0.0)
+    else:
+        sw1, sw2 = math.tanh(hs1 / epsilon), math.tanh(hs2 / epsilon)
+    gamma, lambda1, lambda2 = gains.gamma, gains.lambda1, gains.lambda2
+    v1 = (-ddq_ref[0] + psi1 + k1 * e21 + lambda1 * s1
+          + lambda2 * math.copysign(abs(s1) ** gamma, s1) + b_phi * sw1)
+    v2 = (-ddq_ref[1] + psi2 + k1 * e22 + lambda1 * s2
+          + lambda2 * math.copysign(abs(s2) ** gamma, s2) + b_phi * sw2)
     m11, m12, m22 = inertia_matrix(q[1], nominal)
     bias1, bias2 = bias_torque(q[0], q[1], dq[0], dq[1], nominal)
-    tau = [bias1 - (m11 * v[0] + m12 * v[1]), bias2 - (m12 * v[0] + m22 * v[1])]
-    return LawOutput(tau, S, hs_norm, phi)
+    tau = [bias1 - (m11 * v1 + m12 * v2), bias2 - (m12 * v1 + m22 * v2)]
+    return LawOutput(tau, [s1, s2], math.sqrt(hs1 * hs1 + hs2 * hs2), phi)

@@ -76,25 +76,72 @@ def state_derivative(t, x, tau, p, disturbance):
     return x[2], x[3], a1, a2
 
 
+class ArmConstants(NamedTuple):
+    """The parameter groups of eq. (40), computed once: M, C and G are linear in them."""
+
+    i1: float   #: (m1 + m2) l1^2 + m2 l2^2 + J1: m11 at cos q2 = 0
+    i12: float  #: m2 l1 l2: the coupling (in m11, m12 and C)
+    i2: float   #: m2 l2^2
+    j2: float   #: J2
+    g1: float   #: (m1 + m2) l1 g
+    g2: float   #: m2 l2 g
+
+    @classmethod
+    def of(cls, p):
+        return cls((p.m1 + p.m2) * p.l1 * p.l1 + p.m2 * p.l2 * p.l2 + p.J1, p.m2 * p.l1 * p.l2,
+                   p.m2 * p.l2 * p.l2, p.J2, (p.m1 + p.m2) * p.l1 * p.g, p.m2 * p.l2 * p.g)
+
+
+def _acceleration(t, q1, q2, dq1, dq2, tau1, tau2, k, disturbance):
+    """:func:`joint_acceleration` plus d(t), from the parameter groups (the integrator's hot path)."""
+    if disturbance:
+        ripple = 0.5 * math.sin(628.3185307179587 * t)   # 200 pi t
+        tau1 += 2.0 * math.sin(t) + ripple
+        tau2 += math.cos(2.0 * t) + ripple
+    c2, s2 = math.cos(q2), math.sin(q2)
+    m11 = k.i1 + 2.0 * k.i12 * c2
+    m12 = k.i2 + k.i12 * c2
+    m22 = k.i2 + k.j2
+    w = k.i12 * s2
+    gravity2 = k.g2 * math.cos(q1 + q2)
+    r1 = tau1 + w * dq2 * (2.0 * dq1 + dq2) - k.g1 * math.cos(q1) - gravity2   # tau - (C q' + G)
+    r2 = tau2 - w * dq1 * dq1 - gravity2
+    det = m11 * m22 - m12 * m12
+    return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+
+
 def rk4_step(t, x, h, tau, p, disturbance):
     """One classical Runge-Kutta step of length ``h`` from ``(t, x)``."""
-    k1 = state_derivative(t, x, tau, p, disturbance)
-    half = 0.5 * h
-    k2 = state_derivative(t + half, [xi + half * ki for xi, ki in zip(x, k1)], tau, p, disturbance)
-    k3 = state_derivative(t + half, [xi + half * ki for xi, ki in zip(x, k2)], tau, p, disturbance)
-    k4 = state_derivative(t + h, [xi + h * ki for xi, ki in zip(x, k3)], tau, p, disturbance)
-    sixth = h / 6.0
-    return [xi + sixth * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
+    return integrate_held_torque(t, x, h, tau, p, disturbance, h)
 
 
 def integrate_held_torque(t, x, h, tau, p, disturbance, max_step):
     """Integrate over ``[t, t + h]`` with equal RK4 sub-steps no longer than ``max_step``.
 
     The number of sub-steps is ``ceil(h / max_step)``, so any ``h`` works,
-    including one that is not a multiple of ``max_step``.
+    including one that is not a multiple of ``max_step``.  ``p`` is an
+    :class:`ArmParameters` or, faster, its :class:`ArmConstants`.
     """
+    k = p if isinstance(p, ArmConstants) else ArmConstants.of(p)
     n = max(1, math.ceil(h / max_step - 1e-9))
     sub = h / n
+    half, sixth = 0.5 * sub, sub / 6.0
+    tau1, tau2 = tau
+    q1, q2, v1, v2 = x
     for i in range(n):
-        x = rk4_step(t + i * sub, x, sub, tau, p, disturbance)
-    return x
+        t0 = t + i * sub
+        a1, b1 = _acceleration(t0, q1, q2, v1, v2, tau1, tau2, k, disturbance)
+        a2, b2 = _acceleration(t0 + half, q1 + half * v1, q2 + half * v2, v1 + half * a1, v2 + half * b1,
+                               tau1, tau2, k, disturbance)
+        u1, u2 = v1 + half * a1, v2 + half * b1
+        a3, b3 = _acceleration(t0 + half, q1 + half * u1, q2 + half * u2, v1 + half * a2, v2 + half * b2,
+                               tau1, tau2, k, disturbance)
+        w1, w2 = v1 + half * a2, v2 + half * b2
+        a4, b4 = _acceleration(t0 + sub, q1 + sub * w1, q2 + sub * w2, v1 + sub * a3, v2 + sub * b3,
+                               tau1, tau2, k, disturbance)
+        y1, y2 = v1 + sub * a3, v2 + sub * b3
+        q1 += sixth * (v1 + 2.0 * u1 + 2.0 * w1 + y1)
+        q2 += sixth * (v2 + 2.0 * u2 + 2.0 * w2 + y2)
+        v1 += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        v2 += sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    return [q1, q2, v1, v2]

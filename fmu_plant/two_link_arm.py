@@ -8,7 +8,8 @@ keeps q within 1e-8 rad of a solve_ivp reference (rtol 1e-11) over 10 s at a
 1 ms communication step (measured: 4.8e-9 rad on a spinning arm; see the tests).
 """
 from fmu_common.slave import FmuSlave, positive
-from fmu_plant.dynamics import TRUE_ARM, ArmParameters, integrate_held_torque, joint_acceleration, paper_disturbance
+from fmu_plant.dynamics import (TRUE_ARM, ArmConstants, ArmParameters, integrate_held_torque, joint_acceleration,
+                                paper_disturbance)
 
 
 def declare_arm_parameters(slave, arm, role):
@@ -69,6 +70,7 @@ class TwoLinkArm(FmuSlave):
 
     def read_parameters(self):
         self.arm = read_arm_parameters(self)
+        self.arm_constants = ArmConstants.of(self.arm)
         self.disturbance_on = self.value("disturbance")
         self.max_internal_step = self.value("max_internal_step")
 
@@ -77,7 +79,7 @@ class TwoLinkArm(FmuSlave):
         self._publish(self.time)
 
     def step(self, t, h):
-        state = integrate_held_torque(t, self.state, h, self._applied_torque(), self.arm,
+        state = integrate_held_torque(t, self.state, h, self._applied_torque(), self.arm_constants,
                                       self.disturbance_on, self.max_internal_step)
         if not all(x - x == 0.0 for x in state):  # NaN or inf
             self.fail(f"the arm state became non-finite at t = {t + h!r}: {state};"

@@ -64,6 +64,11 @@ def test_law_matches_numpy_formulation(function, name, epsilon):
         np.testing.assert_allclose(law.S, S, rtol=1e-12, atol=1e-14)
         assert law.hs_norm == pytest.approx(hs_norm, rel=1e-12)
         np.testing.assert_allclose(law.phi, phi, rtol=1e-14)
+        # the 2-joint hot path agrees with the n-joint functions of eqs. (11), (15)
+        e1, e2 = [x - r for x, r in zip(q, qd)], [x - r for x, r in zip(dq, dqd)]
+        np.testing.assert_allclose(law.S, sliding_surface(e1, e2, GAINS), rtol=1e-13, atol=1e-15)
+        hs = [h * s for h, s in zip(surface_gain(e1, e2, GAINS), law.S)]
+        assert law.hs_norm == pytest.approx(math.hypot(*hs), rel=1e-12)
 
 
 def test_regressor_is_one_norm_q_and_squared_norm_dq():

@@ -9,7 +9,12 @@ EXAMPLES = {
   ansftsmc run paper                                   # the paper's Section 4, law (22)
   ansftsmc run paper --set controller.switching=tanh   # the chattering-free law (39)
   ansftsmc run paper --set controller.k1=3 --set plant.m2=1.8 --out out/heavy
-  ansftsmc run paper --step-size 0.0005 --master jacobi --no-plots""",
+  ansftsmc run paper --step-size 0.0005 --master jacobi --no-plots
+  ansftsmc run --controller NSFTSMC --set controller.delta=0
+  ansftsmc run my_scenario.toml --out out/mine""",
+    "export-ssp": """examples:
+  ansftsmc export-ssp -o loop.ssp                   # the paper's loop, for OMSimulator, fmpy.ssp, ...
+  ansftsmc export-ssp my.toml --set controller.k1=3 -o mine.ssp""",
     "build": """examples:
   ansftsmc build              # build what is missing or stale into build/fmus/
   ansftsmc build --force""",
@@ -75,35 +80,54 @@ def command_build(args):
 def command_run(args):
     from cosim.build import build_all
     from cosim.master import simulate
-    from cosim.metrics import joint_errors, tracking_metrics
-    from cosim.paper import paper_system
     from cosim.results import write_csv
+    from cosim.scenario import load_scenario
 
-    if args.scenario != "paper":
-        raise UserError(f"unknown scenario '{args.scenario}'; available: paper")
     log = (lambda *_: None) if args.quiet else print
     build_all(args.build_dir, log=log)
-    system = paper_system(args.build_dir)
     settings = parse_settings(args.set)
-    result = simulate(system, stop_time=args.stop_time, step_size=args.step_size,
-                      parameters=settings, master=args.master,
+    scenario = load_scenario(args.scenario, build_dir=args.build_dir, overrides=settings, controller=args.controller,
+                             stop_time=args.stop_time, step_size=args.step_size, master=args.master)
+    result = simulate(scenario.system, stop_time=scenario.stop_time, step_size=scenario.step_size,
+                      master=scenario.master, start_time=scenario.start_time,
                       progress=_progress_printer(args.quiet))
-    out = Path(args.out or Path("out") / args.scenario)
+    out = Path(args.out or Path("out") / scenario.name)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "results.csv", result)
     log(f"wrote {out / 'results.csv'} ({len(result)} rows)")
+    names = set(result.dtype.names)
+    is_arm_loop = {"plant.q[1]", "reference.q_ref[1]", "controller.tau[1]"} <= names
     if not args.no_plots:
-        from cosim.plots import paper_figures
-        label = f"ANSFTSMC, {settings.get('controller', {}).get('switching', 'sign')}"
-        for path in paper_figures(result, out, label=label):
+        from cosim.plots import paper_figures, recorded_figures
+        if is_arm_loop and "controller.b_hat[1]" in names:
+            switching = scenario.system.parameters.get("controller", {}).get("switching", "sign")
+            paths = paper_figures(result, out, label=f"ANSFTSMC, {switching}")
+        else:
+            paths = recorded_figures(result, out)
+        for path in paths:
             log(f"wrote {path}")
-    if not args.quiet:
+    if not args.quiet and is_arm_loop:
+        from cosim.metrics import joint_errors, tracking_metrics
         t = result["time"]
         print(f"{'joint':>5} {'max|e|(t>=5) rad':>19} {'t_conv(0.01) s':>15} {'max|tau| N.m':>13} {'TV(tau) N.m':>12}")
         for i in (1, 2):
             m = tracking_metrics(t, joint_errors(result, i), result[f"controller.tau[{i}]"])
             print(f"{i:>5} {m['max|e|(t>=5)']:>19.3e} {m['t_conv(0.01)']:>15.3f} {m['max|tau|']:>13.2f}"
                   f" {m['TV(tau)']:>12.1f}")
+    return 0
+
+
+def command_export_ssp(args):
+    from cosim.build import build_all
+    from cosim.scenario import load_scenario
+    from cosim.ssp import export_ssp
+
+    build_all(args.build_dir, log=(lambda *_: None) if args.quiet else print)
+    scenario = load_scenario(args.scenario, build_dir=args.build_dir, overrides=parse_settings(args.set),
+                             controller=args.controller)
+    path = export_ssp(scenario, args.output)
+    if not args.quiet:
+        print(f"wrote {path}")
     return 0
 
 
@@ -177,15 +201,25 @@ def make_parser():
     p = add("build", "Build the FMUs (skips up-to-date ones).", command_build)
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
     p = add("run", "Co-simulate a scenario; write results.csv, figures and a metrics summary.", command_run)
-    p.add_argument("scenario", nargs="?", default="paper", help="scenario name (default: paper)")
+    p.add_argument("scenario", nargs="?", default="paper",
+                   help="a scenario file (.toml) or a shipped scenario name (default: paper)")
+    p.add_argument("--controller", choices=["ANSFTSMC", "NSTSMC", "NSFTSMC"],
+                   help="swap the FMU of the component 'controller'")
     p.add_argument("--set", action="append", metavar="COMPONENT.VARIABLE=VALUE",
                    help="set a parameter, e.g. controller.switching=tanh (repeatable)")
-    p.add_argument("--stop-time", type=float, default=10.0, help="stop time in s (default: 10)")
-    p.add_argument("--step-size", type=float, default=1e-3, help="communication step in s (default: 0.001)")
-    p.add_argument("--master", choices=["gauss-seidel", "jacobi"], default="gauss-seidel",
-                   help="co-simulation algorithm (default: gauss-seidel)")
-    p.add_argument("--out", help="output folder (default: out/<scenario>)")
+    p.add_argument("--stop-time", type=float, help="stop time in s (default: the scenario's)")
+    p.add_argument("--step-size", type=float, help="communication step in s (default: the scenario's)")
+    p.add_argument("--master", choices=["gauss-seidel", "jacobi"], help="co-simulation algorithm"
+                   " (default: the scenario's)")
+    p.add_argument("--out", help="output folder (default: out/<scenario name>)")
     p.add_argument("--no-plots", action="store_true", help="write no figures")
+    p = add("export-ssp", "Write a scenario as an SSP 1.0 archive (SystemStructure.ssd, FMUs, parameter values).",
+            command_export_ssp)
+    p.add_argument("scenario", nargs="?", default="paper", help="scenario file or name (default: paper)")
+    p.add_argument("-o", "--output", required=True, help="the .ssp file to write")
+    p.add_argument("--controller", choices=["ANSFTSMC", "NSTSMC", "NSFTSMC"],
+                   help="swap the FMU of the component 'controller'")
+    p.add_argument("--set", action="append", metavar="COMPONENT.VARIABLE=VALUE", help="set a parameter (repeatable)")
     p = add("compare", "Co-simulate the paper's comparisons (Figs. 9-18); write metrics.csv, metrics.md and figures.",
             command_compare)
     p.add_argument("--stop-time", type=float, default=10.0, help="stop time in s (default: 10)")
@@ -201,11 +235,12 @@ def make_parser():
 
 def main(argv=None):
     from cosim.master import CosimError, SystemDescriptionError
+    from cosim.scenario import ScenarioError
 
     args = make_parser().parse_args(argv)
     try:
         return args.function(args)
-    except (UserError, CosimError, SystemDescriptionError) as exc:
+    except (UserError, CosimError, SystemDescriptionError, ScenarioError) as exc:
         if args.debug:
             raise
         print(f"ansftsmc {args.command}: error: {exc}", file=sys.stderr)

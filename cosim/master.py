@@ -48,7 +48,15 @@ _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pend
 
 
 class SystemDescriptionError(Exception):
-    """A system description that cannot be simulated (checked before any FMU is instantiated)."""
+    """A system description that cannot be simulated (checked before any FMU is instantiated).
+
+    ``key`` names the offending part of the description (``"components.plant"``,
+    ``"connections[3]"``, ``"parameters.controller.k1"``, ...), or is None.
+    """
+
+    def __init__(self, message, key=None):
+        super().__init__(message)
+        self.key = key
 
 
 class CosimError(Exception):
@@ -100,25 +108,38 @@ def merge_parameters(*layers):
     return merged
 
 
-class _Component:
-    """One instantiated FMU with its variable table and message log."""
+class _Description:
+    """The model description of one component's FMU, read without extracting it."""
 
-    def __init__(self, name, path, workdir):
+    def __init__(self, name, path, key=None):
         self.name = name
         self.path = str(path)
-        self.description = read_model_description(self.path)
+        try:
+            self.description = read_model_description(self.path)
+        except Exception as exc:
+            raise SystemDescriptionError(f"component '{name}': cannot read FMU '{path}': {exc}",
+                                         key or f"components.{name}") from None
         self.variables = {v.name: v for v in self.description.modelVariables}
-        self.unzip_dir = extract(self.path, unzipdir=tempfile.mkdtemp(dir=workdir))
-        self.messages = []
-        self.fmu = None
 
-    def variable(self, name):
+    def variable(self, name, key=None):
         try:
             return self.variables[name]
         except KeyError:
             close = [v for v in self.variables if v.split("[")[0] == name.split("[")[0]]
-            hint = f"; did you mean {', '.join(close)}?" if close else ""
-            raise SystemDescriptionError(f"component '{self.name}' ({self.path}) has no variable '{name}'{hint}") from None
+            hint = f"; did you mean {', '.join(close)}?" if close else \
+                f"; its variables are {', '.join(self.variables)}"
+            raise SystemDescriptionError(f"component '{self.name}' ({self.path}) has no variable '{name}'{hint}",
+                                         key) from None
+
+
+class _Component(_Description):
+    """One instantiated FMU with its variable table and message log."""
+
+    def __init__(self, name, path, workdir):
+        super().__init__(name, path)
+        self.unzip_dir = extract(self.path, unzipdir=tempfile.mkdtemp(dir=workdir))
+        self.messages = []
+        self.fmu = None
 
     def instantiate(self, start_time):
         self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self.unzip_dir,
@@ -217,58 +238,98 @@ class _Transfer:
         _check(self.target.set_real(self.target.fmu.component, self.target_vrs, self.n, self.values), "fmi2SetReal")
 
 
-def _check_system(system, components):
+def _a(word):
+    return f"a{'n' if word[0] in 'aeiou' else ''} {word}"
+
+
+def check_system(system, parameters=None, descriptions=None):
+    """Check ``system`` (and extra ``parameters``) against the FMUs' model descriptions.
+
+    Nothing is instantiated.  Returns ``(descriptions, recorded names)``; raises
+    :class:`SystemDescriptionError` naming the offending key.
+    """
+    if descriptions is None:
+        descriptions = {name: _Description(name, path) for name, path in system.components.items()}
+    components = descriptions
     order = system.step_order()
-    unknown = [name for name in order if name not in components]
-    if unknown or sorted(order) != sorted(components):
-        raise SystemDescriptionError(f"order {order} must list each component once: {', '.join(components)}")
-    for source, target in system.connections:
-        (sc, sv), (tc, tv) = split_name(source), split_name(target)
+    if sorted(order) != sorted(components):
+        raise SystemDescriptionError(f"order {order} must list each component once: {', '.join(components)}",
+                                     "order")
+    for index, connection in enumerate(system.connections):
+        key = f"connections[{index}]"
+        if len(connection) != 2:
+            raise SystemDescriptionError(f"connection {connection!r} must be a pair [source, target]", key)
+        source, target = connection
+        try:
+            (sc, sv), (tc, tv) = split_name(source), split_name(target)
+        except SystemDescriptionError as exc:
+            raise SystemDescriptionError(f"connection {source} -> {target}: {exc}", key) from None
         for component in (sc, tc):
             if component not in components:
                 raise SystemDescriptionError(f"connection {source} -> {target}: unknown component '{component}';"
-                                   f" components are {', '.join(components)}")
-        s, t = components[sc].variable(sv), components[tc].variable(tv)
+                                             f" components are {', '.join(components)}", key)
+        s, t = components[sc].variable(sv, key), components[tc].variable(tv, key)
         if s.causality != "output":
-            raise SystemDescriptionError(f"connection {source} -> {target}: {source} is a{'n' if s.causality[0] in 'aeiou' else ''}"
-                               f" {s.causality}, not an output")
+            raise SystemDescriptionError(f"connection {source} -> {target}: {source} is {_a(s.causality)},"
+                                         " not an output", key)
         if t.causality != "input":
-            raise SystemDescriptionError(f"connection {source} -> {target}: {target} is a{'n' if t.causality[0] in 'aeiou' else ''}"
-                               f" {t.causality}, not an input")
+            raise SystemDescriptionError(f"connection {source} -> {target}: {target} is {_a(t.causality)},"
+                                         " not an input", key)
         if s.type != "Real" or t.type != "Real":
-            raise SystemDescriptionError(f"connection {source} -> {target}: only Real variables can be connected")
+            raise SystemDescriptionError(f"connection {source} -> {target}: only Real variables can be connected",
+                                         key)
         if (s.unit or "") != (t.unit or ""):
-            raise SystemDescriptionError(f"connection {source} -> {target}: unit '{s.unit}' does not match '{t.unit}'")
-    targets = [target for _, target in system.connections]
+            raise SystemDescriptionError(f"connection {source} -> {target}: unit '{s.unit}' of {source} does not"
+                                         f" match unit '{t.unit}' of {target}", key)
+    targets = [connection[1] for connection in system.connections]
     duplicates = sorted({t for t in targets if targets.count(t) > 1})
     if duplicates:
-        raise SystemDescriptionError(f"inputs connected more than once: {', '.join(duplicates)}")
-    for component, values in (system.parameters or {}).items():
+        raise SystemDescriptionError(f"inputs connected more than once: {', '.join(duplicates)}", "connections")
+    for component, values in merge_parameters(system.parameters, parameters).items():
         if component not in components:
-            raise SystemDescriptionError(f"parameters for unknown component '{component}'; components are {', '.join(components)}")
-        for name in values:
-            variable = components[component].variable(name)
+            raise SystemDescriptionError(f"parameters for unknown component '{component}';"
+                                         f" components are {', '.join(components)}", f"parameters.{component}")
+        for name, value in values.items():
+            key = f"parameters.{component}.{name}"
+            variable = components[component].variable(name, key)
             if variable.causality not in ("parameter", "input"):
-                raise SystemDescriptionError(f"{component}.{name} is a{'n' if variable.causality[0] in 'aeiou' else ''}"
-                                   f" {variable.causality}; only parameters and inputs can be set")
+                raise SystemDescriptionError(f"{component}.{name} is {_a(variable.causality)};"
+                                             " only parameters and inputs can be set", key)
+            _check_value(component, name, variable, value, key)
+    return descriptions, _record_names(system, components)
+
+
+def _check_value(component, name, variable, value, key):
+    if variable.type == "Real" and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        raise SystemDescriptionError(f"{component}.{name} = {value!r}: a number is needed", key)
+    if variable.type == "Boolean" and not isinstance(value, bool):
+        raise SystemDescriptionError(f"{component}.{name} = {value!r}: true or false is needed", key)
+    if variable.type == "Enumeration":
+        items = {item.name: int(item.value) for item in variable.declaredType.items}
+        if isinstance(value, str) and value not in items:
+            raise SystemDescriptionError(f"{component}.{name} = '{value}' is not one of {', '.join(items)}", key)
 
 
 def _record_names(system, components):
-    if system.record is not None:
+    if system.record:
         names = list(system.record)
-        for name in names:
-            component, variable = split_name(name)
+        for index, name in enumerate(names):
+            key = f"record[{index}]"
+            try:
+                component, variable = split_name(name)
+            except SystemDescriptionError as exc:
+                raise SystemDescriptionError(f"record: {exc}", key) from None
             if component not in components:
-                raise SystemDescriptionError(f"record: unknown component '{component}' in '{name}'")
-            if components[component].variable(variable).type != "Real":
-                raise SystemDescriptionError(f"record: {name} is not a Real variable")
+                raise SystemDescriptionError(f"record: unknown component '{component}' in '{name}'", key)
+            if components[component].variable(variable, key).type != "Real":
+                raise SystemDescriptionError(f"record: {name} is not a Real variable", key)
         return names
     return [f"{c.name}.{v.name}" for c in components.values()
             for v in c.description.modelVariables if v.causality == "output" and v.type == "Real"]
 
 
 def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAUSS_SEIDEL,
-             start_time=0.0, progress=None):
+             start_time=0.0, progress=None, initial_exchange=True):
     """Co-simulate ``system`` with a fixed communication step; return the recorded results.
 
     Parameters
@@ -287,6 +348,10 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
         Start of the simulation [s].
     progress : callable, optional
         Called as ``progress(steps_done, steps_total)`` every few hundred steps.
+    initial_exchange : bool
+        Set every input from its source's initial output before leaving initialisation
+        and before the first step (default).  ``False`` leaves the inputs at their start
+        values until the first step is done, as ``fmpy.ssp.simulate_ssp`` does.
 
     Returns
     -------
@@ -300,21 +365,19 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
         raise SystemDescriptionError(f"step_size = {step_size!r} must be a finite number > 0")
     if not (stop_time > start_time and math.isfinite(stop_time)):
         raise SystemDescriptionError(f"stop_time = {stop_time!r} must be finite and > start_time = {start_time!r}")
+    _, names = check_system(system, parameters)
+    values = merge_parameters(system.parameters, parameters)
     workdir = tempfile.mkdtemp(prefix="cosim_")
     components = {}
     try:
         for name, path in system.components.items():
             components[name] = _Component(name, path, workdir)
-        _check_system(system, components)
-        names = _record_names(system, components)
-        values = merge_parameters(system.parameters, parameters)
-        _check_system(System(system.components, system.connections, values, system.order), components)
         order = [components[name] for name in system.step_order()]
         transfers = _transfers(system, components, order)
         recorders = _recorders(names, components)
         n_steps = max(1, math.ceil((stop_time - start_time) / step_size - 1e-9))
         data = np.empty((n_steps + 1, len(names) + 1))
-        current = None
+        current, t = None, None
         try:
             for component in order:
                 current = component
@@ -326,7 +389,7 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
                     component.set_value(name, value)
             for component in order:
                 current = component
-                for transfer in transfers[component.name]:
+                for transfer in transfers[component.name] if initial_exchange else ():
                     transfer.fetch()
                     transfer.deliver()
                 component.fmu.exitInitializationMode()
@@ -336,13 +399,14 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
             for k in range(n_steps):
                 t = start_time + k * step_size
                 h = min(step_size, stop_time - t) if k == n_steps - 1 else step_size
-                if jacobi:
+                exchange = initial_exchange or k > 0
+                if jacobi and exchange:
                     for transfer in all_transfers:
                         current = transfer.source
                         transfer.fetch()
                 for component in order:
                     current = component
-                    for transfer in transfers[component.name]:
+                    for transfer in transfers[component.name] if exchange else ():
                         if not jacobi:
                             transfer.fetch()
                         transfer.deliver()
@@ -355,6 +419,7 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
                 component.fmu.terminate()
         except FMICallException as exc:
             where = f"component '{current.name}'" if current is not None else "an FMU"
+            where += " during initialisation" if t is None else f" at t = {t:.6g} s"
             messages = "; ".join(f"[{status}] {text}" for status, text in current.messages[-5:]) if current else ""
             raise CosimError(f"{where}: {str(exc).rstrip('.')}" + (f"; the FMU logged: {messages}" if messages else "")) from None
         names = ["time"] + names

@@ -54,3 +54,22 @@ def paper_figures(result, out_dir, label="ANSFTSMC"):
     ax.grid(alpha=0.3)
     paths.append(_save(fig, out_dir / "fig8_b_hat.png"))
     return paths
+
+
+def recorded_figures(result, out_dir):
+    """One figure per component with every recorded variable of it (for any scenario)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    by_component = {}
+    for name in result.dtype.names[1:]:
+        by_component.setdefault(name.split(".")[0], []).append(name)
+    paths = []
+    for component, names in by_component.items():
+        fig, ax = plt.subplots(figsize=(6.4, 3.6))
+        for name in names:
+            ax.plot(result["time"], result[name], lw=0.8, label=name.split(".", 1)[1])
+        ax.set(xlabel="time [s]", title=component)
+        ax.legend(fontsize="small", ncol=2)
+        ax.grid(alpha=0.3)
+        paths.append(_save(fig, out_dir / f"{component}.png"))
+    return paths

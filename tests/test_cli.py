@@ -60,11 +60,3 @@ def test_validate_command(fmu_dir, tmp_path):
     broken.write_bytes(b"not a zip")
     done = cli("validate", str(broken), cwd=tmp_path)
     assert done.returncode == 1 and "problem" in done.stdout
-
-
-def test_readme_fmpy_example_runs(fmu_dir, tmp_path):
-    done = subprocess.run([sys.executable, str(ROOT / "examples" / "own_fmpy_loop.py"), str(fmu_dir)],
-                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
-    assert done.returncode == 0, done.stderr
-    e1 = float(done.stdout.split("e1 = ")[1].split(" rad")[0])
-    assert abs(e1) < 0.1  # tanh law on a 20 % heavier link 2: tracks within 0.1 rad

@@ -130,6 +130,12 @@ static void load(void) {
     }
 }
 
+/* When the host unloads this shim, unload pythonfmu's library too, as the host would without it. */
+__attribute__((destructor)) static void unload(void) {
+    if (lib.handle != NULL) dlclose(lib.handle);
+    lib.handle = NULL;
+}
+
 static int wanted(const Shim *s, fmi2Status status, fmi2String category) {
     size_t i;
     if (status != fmi2OK) return 1;  /* warnings and errors are always reported */

@@ -1,0 +1,131 @@
+"""Scenario files (checked before anything is instantiated) and the SSP export."""
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from fmpy import extract
+from fmpy.ssp.simulation import simulate_ssp
+from fmpy.ssp.ssd import read_ssd, read_ssv
+
+from cosim import simulate
+from cosim.scenario import SCENARIO_DIR, ScenarioError, load_scenario
+from cosim.ssp import export_ssp
+
+PAPER = (SCENARIO_DIR / "paper.toml").read_text()
+
+
+def write(tmp_path, text, name="s.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def line_of(text, needle):
+    return next(i for i, line in enumerate(text.splitlines(), start=1) if needle in line)
+
+
+def test_paper_scenario_is_the_paper_system(fmu_dir):
+    scenario = load_scenario("paper", build_dir=fmu_dir)
+    assert (scenario.stop_time, scenario.step_size, scenario.master) == (10.0, 0.001, "gauss-seidel")
+    assert scenario.system.step_order() == ["controller", "plant", "reference"]
+    assert len(scenario.system.connections) == 12
+    assert scenario.system.components["plant"] == fmu_dir / "TwoLinkArm.fmu"
+
+
+@pytest.mark.parametrize("change, key, message", [
+    (('["plant.q[1]", "controller.q[1]"]', '["plnt.q[1]", "controller.q[1]"]'), '"plnt.q[1]"',
+     "(connections[3]): connection plnt.q[1] -> controller.q[1]: unknown component 'plnt';"
+     " components are controller, plant, reference"),
+    (('["plant.q[1]", "controller.q[1]"]', '["plant.q[9]", "controller.q[1]"]'), '"plant.q[9]"',
+     "(connections[3]): component 'plant' ("),
+    (('["plant.q[1]", "controller.q[1]"]', '["controller.q_ref[1]", "controller.q[1]"]'), '"controller.q_ref[1]", "controller.q[1]"',
+     "(connections[3]): connection controller.q_ref[1] -> controller.q[1]: controller.q_ref[1] is an input, not an output"),
+    (('["plant.q[1]", "controller.q[1]"]', '["plant.dq[1]", "controller.q[1]"]'), '"plant.dq[1]", "controller.q[1]"',
+     "(connections[3]): connection plant.dq[1] -> controller.q[1]: unit 'rad/s' of plant.dq[1] does not match"
+     " unit 'rad' of controller.q[1]"),
+    (('# switching = "tanh"', 'swiching = "tanh"'), 'swiching =',
+     "(parameters.controller.swiching): component 'controller' ("),
+    (('# switching = "tanh"', 'switching = "tan"'), 'switching = "tan"',
+     "(parameters.controller.switching): controller.switching = 'tan' is not one of sign, tanh"),
+    (('# m2 = 1.8', 'm2 = "heavy"'), 'm2 = "heavy"', "(parameters.plant.m2): plant.m2 = 'heavy': a number is needed"),
+    (('# m2 = 1.8', '"q[1]" = 0.5'), '"q[1]" = 0.5', "(parameters.plant.q[1]): plant.q[1] is an output;"
+                                                 " only parameters and inputs can be set"),
+    (('plant = "TwoLinkArm.fmu"', 'plant = "Missing.fmu"'), 'plant = "Missing.fmu"',
+     "(components.plant): FMU 'Missing.fmu' of component 'plant' not found"),
+    (('master = "gauss-seidel"', 'master = "newton"'), 'master = "newton"',
+     "(master): master = 'newton' must be \"gauss-seidel\" or \"jacobi\""),
+    (('step_size = 0.001', 'step_size = -0.001'), 'step_size = -0.001', "(step_size): step_size = -0.001 must be a finite number > 0"),
+    (('stop_time = 10.0', 'stop_tme = 10.0'), 'stop_tme', "(stop_tme): unknown key 'stop_tme'; valid keys are name,"),
+])
+def test_scenario_errors_name_file_line_and_key(fmu_dir, tmp_path, change, key, message):
+    text = PAPER.replace(*change)
+    assert text != PAPER
+    path = write(tmp_path, text)
+    with pytest.raises(ScenarioError) as error:
+        load_scenario(path, build_dir=fmu_dir)
+    assert str(error.value).startswith(f"{path}, line {line_of(text, key)} ")
+    assert message in str(error.value)
+
+
+def test_malformed_toml(tmp_path):
+    path = write(tmp_path, "stop_time = = 3\n")
+    with pytest.raises(ScenarioError, match=r"s.toml: not valid TOML: .*line 1"):
+        load_scenario(path)
+
+
+def test_bad_override_names_the_option(fmu_dir):
+    with pytest.raises(ScenarioError, match=r"^--set controller.k9: component 'controller' .* has no variable 'k9'"):
+        load_scenario("paper", build_dir=fmu_dir, overrides={"controller": {"k9": 1.0}})
+
+
+def test_a_users_scenario_with_own_fmu_paths_and_record(fmu_dir, tmp_path):
+    models = tmp_path / "models"
+    models.mkdir()
+    shutil.copy(fmu_dir / "TwoLinkArm.fmu", models / "MyArm.fmu")
+    text = ('name = "open loop"\nstop_time = 0.5\nrecord = ["arm.q[1]"]\n'
+            '[components]\narm = "models/MyArm.fmu"\n[parameters.arm]\ntau_ext = 0\ndisturbance = false\n')
+    with pytest.raises(ScenarioError, match=r"line 7 \(parameters.arm.tau_ext\): component 'arm' .* no variable"
+                                            r" 'tau_ext'; did you mean tau_ext\[1\], tau_ext\[2\]\?"):
+        load_scenario(write(tmp_path, text))
+    scenario = load_scenario(write(tmp_path, text.replace("tau_ext = 0", "\"tau_ext[1]\" = 30.0")))
+    result = simulate(scenario.system, stop_time=scenario.stop_time, step_size=scenario.step_size)
+    assert result.dtype.names == ("time", "arm.q[1]") and result["arm.q[1]"][-1] > 1.0
+
+
+def test_cli_runs_the_paper_scenario_by_default_and_swaps_the_controller(fmu_dir, tmp_path):
+    done = subprocess.run([sys.executable, "-m", "cosim", "run", "--controller", "NSFTSMC", "--stop-time", "0.3",
+                           "--no-plots", "--build-dir", str(fmu_dir), "-q"], cwd=tmp_path, capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stderr
+    header = (tmp_path / "out" / "paper" / "results.csv").read_text().splitlines()[0]
+    assert "controller.tau[1]" in header and "b_hat" not in header   # NSFTSMC has no b_hat
+
+
+def test_cli_scenario_error_is_one_line(fmu_dir, tmp_path):
+    path = write(tmp_path, PAPER.replace('# m2 = 1.8', 'm9 = 1.8'))
+    done = subprocess.run([sys.executable, "-m", "cosim", "run", str(path), "--build-dir", str(fmu_dir)],
+                          cwd=tmp_path, capture_output=True, text=True)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1
+    assert f"line {line_of(PAPER, '# m2 = 1.8')} (parameters.plant.m9)" in done.stderr
+
+
+def test_exported_ssp_validates_and_matches_the_jacobi_master(fmu_dir, tmp_path):
+    overrides = {"plant": {"m2": 1.8}, "controller": {"k1": 3.0}}
+    scenario = load_scenario("paper", build_dir=fmu_dir, overrides=overrides)
+    archive = export_ssp(scenario, tmp_path / "loop.ssp")
+    ssd = read_ssd(str(archive), validate=True)   # against the SSP 1.0 schema fmpy ships
+    assert [c.name for c in ssd.system.elements] == ["controller", "plant", "reference"]
+    unzipped = extract(str(archive))
+    parameters = read_ssv(os.path.join(unzipped, "resources", "parameters.ssv"))
+    assert sorted((p.name, p.value) for p in parameters.parameters) == [("controller.k1", "3.0"), ("plant.m2", "1.8")]
+    from_ssp = simulate_ssp(str(archive), stop_time=3.0, step_size=1e-3, parameter_set=parameters)
+    # fmpy.ssp is a Jacobi master that starts from the inputs' start values and labels the
+    # outputs after the step from t to t + h with t
+    ours = simulate(scenario.system, stop_time=3.0, step_size=1e-3, master="jacobi", initial_exchange=False)
+    n = min(len(from_ssp), len(ours) - 1)
+    assert n >= 2999
+    for name in ("plant.q[1]", "plant.q[2]", "controller.b_hat[3]"):
+        np.testing.assert_allclose(from_ssp[name][:n], ours[name][1:n + 1], rtol=0, atol=1e-9)

@@ -116,18 +116,17 @@ def _stage(staging, model, digest):
     script = staging / f"{model}_{digest}.py"
     script.write_text(
         f'"""pythonfmu entry point of {model}.fmu, written by `ansftsmc build`; do not edit."""\n'
-        "import sys as _sys\n\n"
-        f"from {package}.{module} import {class_name} as Fmi2Slave\n"
-        f"from {package}.fmu_common import slave as _slave\n\n"
+        f"from {package}.fmu_common import slave as _slave\n"
+        f"from {package}.{module} import {class_name}\n\n"
         f'_slave.FmuSlave.source_digest = "{digest}"\n'
         f'_slave.FmuSlave.project_version = "{PROJECT_VERSION}"\n\n'
-        "# pythonfmu 0.7 re-executes this file at every fmi2Instantiate and then releases a\n"
-        "# reference to this module's globals that it never took; taking one here each time\n"
-        "# keeps them alive (8 bytes per instance).\n"
-        "_sys.modules[__name__].__dict__.setdefault('_refs_for_pythonfmu', []).append(globals())\n\n\n"
-        # pythonfmu's loader finds the model class as a subclass of Fmi2Slave in this file.
-        f"class {model}(Fmi2Slave):\n"
-        f'    """{model}: see {module}.{class_name}."""\n')
+        "# pythonfmu 0.7 re-executes this file at every fmi2Instantiate to find the model class\n"
+        "# (so it is bound here, not defined: a class defined here would be created, and leaked,\n"
+        "# each time) and then releases a reference to this module's globals that it never took.\n"
+        "# Give it one each time; an owned reference (in a list, say) would be released again at\n"
+        "# shutdown and free the globals while still in use.\n"
+        "import ctypes as _ctypes\n"
+        "_ctypes.pythonapi.Py_IncRef(_ctypes.py_object(globals()))\n")
     return script, target, package
 
 

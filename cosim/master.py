@@ -329,7 +329,7 @@ def _record_names(system, components):
 
 
 def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAUSS_SEIDEL,
-             start_time=0.0, progress=None, initial_exchange=True):
+             start_time=0.0, progress=None, initial_exchange=True, output_interval=None):
     """Co-simulate ``system`` with a fixed communication step; return the recorded results.
 
     Parameters
@@ -352,6 +352,9 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
         Set every input from its source's initial output before leaving initialisation
         and before the first step (default).  ``False`` leaves the inputs at their start
         values until the first step is done, as ``fmpy.ssp.simulate_ssp`` does.
+    output_interval : float, optional
+        Record every ``output_interval`` [s] (a multiple of ``step_size``) instead of every
+        step; the last step is always recorded.  For long runs: memory stays flat.
 
     Returns
     -------
@@ -376,7 +379,9 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
         transfers = _transfers(system, components, order)
         recorders = _recorders(names, components)
         n_steps = max(1, math.ceil((stop_time - start_time) / step_size - 1e-9))
-        data = np.empty((n_steps + 1, len(names) + 1))
+        every = _record_every(output_interval, step_size)
+        data = np.empty((n_steps // every + 2, len(names) + 1))
+        row = 1
         current, t = None, None
         try:
             for component in order:
@@ -411,7 +416,9 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
                             transfer.fetch()
                         transfer.deliver()
                     _check(component.do_step(component.fmu.component, t, h, fmi2True), "fmi2DoStep")
-                _record(data, k + 1, t + h, recorders)
+                if (k + 1) % every == 0 or k == n_steps - 1:
+                    _record(data, row, t + h, recorders)
+                    row += 1
                 if progress is not None and (k % 500 == 0 or k == n_steps - 1):
                     progress(k + 1, n_steps)
             for component in order:
@@ -423,6 +430,7 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
             messages = "; ".join(f"[{status}] {text}" for status, text in current.messages[-5:]) if current else ""
             raise CosimError(f"{where}: {str(exc).rstrip('.')}" + (f"; the FMU logged: {messages}" if messages else "")) from None
         names = ["time"] + names
+        data = data[:row]
         result = np.empty(data.shape[0], dtype=[(name, np.float64) for name in names])
         for i, name in enumerate(names):
             result[name] = data[:, i]
@@ -437,6 +445,16 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
                 component.fmu = None
             _LOG_SINKS.pop(getattr(component, "_log_key", None), None)
         shutil.rmtree(workdir, ignore_errors=True)
+
+
+def _record_every(output_interval, step_size):
+    if output_interval is None:
+        return 1
+    every = output_interval / step_size
+    if not (math.isfinite(every) and every >= 1 and abs(every - round(every)) < 1e-6 * every):
+        raise SystemDescriptionError(f"output_interval = {output_interval!r} must be a multiple of"
+                                     f" step_size = {step_size!r}")
+    return int(round(every))
 
 
 def _transfers(system, components, order):

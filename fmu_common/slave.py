@@ -22,6 +22,7 @@ FMI-specific is handled here once:
 """
 import json
 import math
+import sys
 import traceback
 
 from pythonfmu.enums import Fmi2Status
@@ -164,6 +165,11 @@ class FmuSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        # pythonfmu 0.7 inserts the resources folder into sys.path at every fmi2Instantiate;
+        # keep one entry, or sys.path (and every later import) grows with each instance.
+        if self.resources:
+            while sys.path.count(self.resources) > 1:
+                sys.path.remove(self.resources)
         self.modelName = type(self).__name__
         self.variables = []                  # in declaration order = ModelVariables order
         self._values = {"Real": [], "Integer": [], "Boolean": []}

@@ -4,7 +4,8 @@ Timing as in :mod:`fmu_controller.controller_fmu`.  The adaptive gain b_hat is
 integrated over each step exactly, with ``||h S||`` and Phi held (see
 :func:`fmu_controller.ansftsmc.adaptive_gain_update`), so after
 ``fmi2DoStep(t_k, h)`` the output b_hat belongs to ``t_k + h``; ``tau_k`` uses
-``b_hat(t_k)``.
+``b_hat(t_k)``.  With ``limit_torque`` on, b_hat is held over any step whose
+torque was limited (anti-windup by conditional integration).
 """
 from fmu_common.slave import closed_interval, open_interval, positive
 from fmu_controller.ansftsmc import SIGN, Gains, adaptive_gain_update, control_torque
@@ -70,6 +71,9 @@ class ANSFTSMC(SampledController):
         self.set_vector("b_hat", self.b_hat_state)
         super().compute_initial_outputs()
 
-    def advance(self, out, h):
-        self.b_hat_state = adaptive_gain_update(out.hs_norm, out.phi, self.b_hat_state, self.gains, h)
+    def advance(self, out, h, saturated):
+        # Anti-windup by conditional integration: while a torque is limited, the extra gain
+        # b_hat would ask for cannot be applied, so b_hat is held instead of growing.
+        if not saturated:
+            self.b_hat_state = adaptive_gain_update(out.hs_norm, out.phi, self.b_hat_state, self.gains, h)
         self.set_vector("b_hat", self.b_hat_state)

@@ -3,10 +3,11 @@
 In each ``fmi2DoStep(t_k, h)`` a controller evaluates its law once on the
 inputs present at ``t_k`` (the reference and the arm's state at that instant)
 and outputs the torque ``tau_k``, held over ``[t_k, t_k + h]``, with no
-computation delay.  Same inputs, outputs and units for every controller, so a
+computation delay.  With ``limit_torque`` on, each torque is clipped to
+``[-tau_max, tau_max]`` (off by default, as in the paper).  Same inputs, outputs and units for every controller, so a
 user swaps controllers by changing one FMU file name.
 """
-from fmu_common.slave import FmuSlave
+from fmu_common.slave import FmuSlave, positive
 from fmu_plant.dynamics import NOMINAL_ARM
 from fmu_plant.two_link_arm import declare_arm_parameters, read_arm_parameters
 
@@ -25,6 +26,10 @@ class SampledController(FmuSlave):
         self.output("S", [0.0, 0.0], "Angle", "Sliding variable S_{i} at the last sample", variability="discrete")
         self.declare_law()
         declare_arm_parameters(self, NOMINAL_ARM, "nominal model M0, C0, G0 of the controller")
+        self.boolean_parameter("limit_torque", False,
+                               "Saturate each torque at +-tau_max (off by default, as in the paper)")
+        self.parameter("tau_max", 1000.0, "Torque", "Torque limit of each joint when limit_torque is on",
+                       valid=positive())
 
     def declare_law(self):
         """Declare the law's own outputs and parameters."""
@@ -32,6 +37,7 @@ class SampledController(FmuSlave):
 
     def read_parameters(self):
         self.nominal = read_arm_parameters(self)
+        self.tau_limit = self.value("tau_max") if self.value("limit_torque") else None
         self.read_law_parameters()
 
     def read_law_parameters(self):
@@ -41,18 +47,25 @@ class SampledController(FmuSlave):
         """Return ``(tau, S, extra)`` for the inputs at the sample; ``extra`` goes to :meth:`advance`."""
         raise NotImplementedError
 
-    def advance(self, extra, h):
-        """Integrate the law's internal state over the step (default: none)."""
+    def advance(self, extra, h, saturated):
+        """Integrate the law's internal state over the step (default: none); ``saturated``
+        tells whether a torque was limited at this sample."""
 
     def _evaluate(self):
         tau, S, extra = self.law(self.vector("q"), self.vector("dq"), self.vector("q_ref"),
                                  self.vector("dq_ref"), self.vector("ddq_ref"))
+        saturated = False
+        if self.tau_limit is not None:
+            limited = [min(max(x, -self.tau_limit), self.tau_limit) for x in tau]
+            saturated = limited != tau
+            tau = limited
         self.set_vector("tau", tau)
         self.set_vector("S", S)
-        return extra
+        return extra, saturated
 
     def compute_initial_outputs(self):
         self._evaluate()
 
     def step(self, t, h):
-        self.advance(self._evaluate(), h)
+        extra, saturated = self._evaluate()
+        self.advance(extra, h, saturated)

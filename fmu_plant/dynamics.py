@@ -110,6 +110,14 @@ def _acceleration(t, q1, q2, dq1, dq2, tau1, tau2, k, disturbance):
     return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
 
 
+MAX_SUBSTEPS = 100000   # per communication step: about 0.5 s of work; more is refused, not hung on
+
+
+def substeps(h, max_step):
+    """Number of equal RK4 sub-steps for a step ``h``: ``ceil(h / max_step)``, at least 1."""
+    return max(1, math.ceil(h / max_step - 1e-9))
+
+
 def rk4_step(t, x, h, tau, p, disturbance):
     """One classical Runge-Kutta step of length ``h`` from ``(t, x)``."""
     return integrate_held_torque(t, x, h, tau, p, disturbance, h)
@@ -123,7 +131,7 @@ def integrate_held_torque(t, x, h, tau, p, disturbance, max_step):
     :class:`ArmParameters` or, faster, its :class:`ArmConstants`.
     """
     k = p if isinstance(p, ArmConstants) else ArmConstants.of(p)
-    n = max(1, math.ceil(h / max_step - 1e-9))
+    n = substeps(h, max_step)
     sub = h / n
     half, sixth = 0.5 * sub, sub / 6.0
     tau1, tau2 = tau

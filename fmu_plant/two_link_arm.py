@@ -8,8 +8,8 @@ keeps q within 1e-8 rad of a solve_ivp reference (rtol 1e-11) over 10 s at a
 1 ms communication step (measured: 4.8e-9 rad on a spinning arm; see the tests).
 """
 from fmu_common.slave import FmuSlave, positive
-from fmu_plant.dynamics import (TRUE_ARM, ArmConstants, ArmParameters, integrate_held_torque, joint_acceleration,
-                                paper_disturbance)
+from fmu_plant.dynamics import (MAX_SUBSTEPS, TRUE_ARM, ArmConstants, ArmParameters, integrate_held_torque,
+                                joint_acceleration, paper_disturbance, substeps)
 
 
 def declare_arm_parameters(slave, arm, role):
@@ -79,6 +79,11 @@ class TwoLinkArm(FmuSlave):
         self._publish(self.time)
 
     def step(self, t, h):
+        n = substeps(h, self.max_internal_step)
+        if n > MAX_SUBSTEPS:
+            self.fail(f"fmi2DoStep: communicationStepSize = {h!r} needs {n} RK4 sub-steps of at most"
+                      f" max_internal_step = {self.max_internal_step!r}; the limit is {MAX_SUBSTEPS}:"
+                      " use a smaller communication step or a larger max_internal_step")
         state = integrate_held_torque(t, self.state, h, self._applied_torque(), self.arm_constants,
                                       self.disturbance_on, self.max_internal_step)
         if not all(x - x == 0.0 for x in state):  # NaN or inf

@@ -17,7 +17,13 @@
  *      instance), drops pythonfmu's duplicate "Fatal py exception" report, and
  *      returns at least fmi2Warning when the model logged a warning;
  *   4. always forwards warnings and errors to the host logger, and other
- *      messages only when the host enabled debug logging.
+ *      messages only when the host enabled debug logging;
+ *   5. keeps freed instances in a pool, reset, and hands them out again on the
+ *      next fmi2Instantiate of the same FMU: pythonfmu's own instantiation
+ *      leaks about 1 kB of Python objects and a sys.path entry each time, so a
+ *      host that instantiates and frees thousands of times would grow without
+ *      bound.  A pooled instance is reset with fmi2Reset, which pythonfmu
+ *      implements by creating a fresh Python model object.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -33,7 +39,10 @@
 #define SHIM_BUILD_LIBPYTHON ""
 #endif
 
-typedef struct {
+typedef struct Shim {
+    struct Shim *next_free;         /* pool link */
+    char *pool_key;                 /* type, GUID and resource location it was made for */
+    char *instance_name;
     fmi2Component inner;
     fmi2CallbackFunctions host;     /* the host's callbacks */
     fmi2CallbackFunctions own;      /* what the inner library gets: our logger */
@@ -63,6 +72,8 @@ static struct {
 } lib;
 
 static pthread_once_t load_once = PTHREAD_ONCE_INIT;
+static pthread_mutex_t pool_lock = PTHREAD_MUTEX_INITIALIZER;
+static struct Shim *pool = NULL;
 
 static void *open_libpython(const char *path) {
     if (path == NULL || path[0] == '\0') return NULL;
@@ -132,6 +143,17 @@ static void load(void) {
 
 /* When the host unloads this shim, unload pythonfmu's library too, as the host would without it. */
 __attribute__((destructor)) static void unload(void) {
+    int (*python_running)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    /* at process exit, after Python has finalised, there is nothing left to release safely */
+    if (python_running == NULL || !python_running()) return;
+    while (pool != NULL) {
+        struct Shim *s = pool;
+        pool = s->next_free;
+        if (lib.handle != NULL) lib.fmi2FreeInstance(s->inner);
+        free(s->pool_key);
+        free(s->instance_name);
+        free(s);
+    }
     if (lib.handle != NULL) dlclose(lib.handle);
     lib.handle = NULL;
 }
@@ -163,7 +185,8 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Statu
     va_start(args, message);
     vsnprintf(text, sizeof text, message ? message : "", args);
     va_end(args);
-    s->host.logger(s->host.componentEnvironment, name, status, category, "%s", text);
+    (void)name;  /* a pooled inner instance still has the name it was first made with */
+    s->host.logger(s->host.componentEnvironment, s->instance_name, status, category, "%s", text);
 }
 
 static void begin(Shim *s) {
@@ -201,10 +224,33 @@ static fmi2Status finish(Shim *s, fmi2Status status) {
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
+static char *make_key(fmi2Type fmuType, fmi2String guid, fmi2String resources) {
+    size_t n = strlen(guid ? guid : "") + strlen(resources ? resources : "") + 16;
+    char *key = (char *)malloc(n);
+    if (key != NULL) snprintf(key, n, "%d|%s|%s", (int)fmuType, guid ? guid : "", resources ? resources : "");
+    return key;
+}
+
+static Shim *take_pooled(const char *key) {
+    Shim **link, *s = NULL;
+    pthread_mutex_lock(&pool_lock);
+    for (link = &pool; *link != NULL; link = &(*link)->next_free) {
+        if (strcmp((*link)->pool_key, key) == 0) {
+            s = *link;
+            *link = s->next_free;
+            s->next_free = NULL;
+            break;
+        }
+    }
+    pthread_mutex_unlock(&pool_lock);
+    return s;
+}
+
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     Shim *s;
+    char *key;
     pthread_once(&load_once, load);
     if (lib.handle == NULL) {
         if (functions && functions->logger)
@@ -213,8 +259,27 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     if (functions == NULL) return NULL;
+    key = make_key(fmuType, fmuGUID, fmuResourceLocation);
+    if (key == NULL) return NULL;
+    s = take_pooled(key);
+    if (s != NULL) {
+        free(key);
+        free(s->instance_name);
+        s->instance_name = strdup(instanceName ? instanceName : "");
+        s->host = *functions;
+        s->own.allocateMemory = functions->allocateMemory;
+        s->own.freeMemory = functions->freeMemory;
+        s->own.stepFinished = functions->stepFinished;
+        s->logging_on = loggingOn ? 1 : 0;
+        return s;
+    }
     s = (Shim *)calloc(1, sizeof(Shim));
-    if (s == NULL) return NULL;
+    if (s == NULL) {
+        free(key);
+        return NULL;
+    }
+    s->pool_key = key;
+    s->instance_name = strdup(instanceName ? instanceName : "");
     s->host = *functions;
     s->own = *functions;
     s->own.logger = shim_logger;
@@ -224,6 +289,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s->inner = lib.fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &s->own, visible,
                                    fmi2True);
     if (s->inner == NULL) {
+        free(s->pool_key);
+        free(s->instance_name);
         free(s);
         return NULL;
     }
@@ -239,10 +306,24 @@ static void clear_categories(Shim *s) {
 }
 
 void fmi2FreeInstance(fmi2Component c) {
-    if (c == NULL) return;
-    lib.fmi2FreeInstance(SHIM(c)->inner);
-    clear_categories(SHIM(c));
-    free(c);
+    Shim *s = SHIM(c);
+    if (s == NULL) return;
+    clear_categories(s);
+    /* reset and keep for the next fmi2Instantiate of this FMU; free it if it cannot be reset */
+    s->logging_on = 0;
+    s->host.logger = NULL;
+    begin(s);
+    if (lib.fmi2Reset(s->inner) == fmi2OK) {
+        pthread_mutex_lock(&pool_lock);
+        s->next_free = pool;
+        pool = s;
+        pthread_mutex_unlock(&pool_lock);
+        return;
+    }
+    lib.fmi2FreeInstance(s->inner);
+    free(s->pool_key);
+    free(s->instance_name);
+    free(s);
 }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,

@@ -21,6 +21,10 @@ EXAMPLES = {
     "compare": """examples:
   ansftsmc compare                 # all controllers, out/compare/metrics.md and Figs. 9-18
   ansftsmc compare --no-plots --stop-time 5""",
+    "sweep": """examples:
+  ansftsmc sweep --vary plant.m2=uniform(1.2,1.8) --vary plant.m1=normal(0.5,0.05) --samples 500 --seed 1
+  ansftsmc sweep --grid controller.k1=0.5:5:10 --vary plant.m2=uniform(1.2,1.8) --samples 20
+  ansftsmc sweep --vary plant.m2=uniform(1,3) --scheduler tcp://cluster:8786 --out out/m2""",
     "validate": """examples:
   ansftsmc validate                       # the project's FMUs (built if needed)
   ansftsmc validate my/Other.fmu""",
@@ -150,6 +154,52 @@ def command_compare(args):
     return 0
 
 
+def command_sweep(args):
+    from cosim.build import build_all
+    from cosim.scenario import load_scenario
+    from cosim.sweep import Grid, SweepError, Vary, study_runs, sweep, write_study
+
+    try:
+        vary = [Vary.parse(v) for v in args.vary or []]
+        grid = [Grid.parse(g) for g in args.grid or []]
+    except SweepError as exc:
+        raise UserError(str(exc)) from None
+    if not vary and not grid:
+        raise UserError("nothing to vary: give --vary and/or --grid")
+    if args.samples < 1:
+        raise UserError(f"--samples {args.samples}: must be >= 1")
+    log = (lambda *_: None) if args.quiet else print
+    build_all(args.build_dir, log=log)
+    overrides = {}
+    for spec in [*vary, *grid]:
+        component, variable = spec.name.split(".", 1)
+        overrides.setdefault(component, {})[variable] = 1.0   # checked as a number, replaced per run
+    scenario = load_scenario(args.scenario, build_dir=args.build_dir, controller=args.controller,
+                             stop_time=args.stop_time, step_size=args.step_size)
+    from cosim.master import check_system
+    from cosim.scenario import ScenarioError
+    from cosim.master import SystemDescriptionError
+    try:
+        check_system(scenario.system, overrides)
+    except SystemDescriptionError as exc:
+        raise ScenarioError(f"--vary/--grid: {exc}") from None
+    runs = study_runs(vary, grid, args.samples, args.seed)
+    log(f"{len(runs)} runs of {scenario.name} ({scenario.stop_time:g} s, h = {scenario.step_size:g} s) on"
+        f" {args.scheduler or f'{args.workers} local worker process(es)'}")
+    rows, series = sweep(scenario.system, runs, stop_time=scenario.stop_time, step_size=scenario.step_size,
+                         master=scenario.master, workers=args.workers, scheduler=args.scheduler,
+                         progress=_progress_printer(args.quiet))
+    names = [spec.name for spec in [*grid, *vary]]
+    summary = write_study(rows, series, args.out, scenario.stop_time, names)
+    failed = [r for r in rows if r["error"]]
+    log(f"wrote {Path(args.out) / 'samples.csv'}, summary.csv and figures; {len(failed)} run(s) failed")
+    if not args.quiet:
+        print(f"{'metric':<20} {'p5':>10} {'p50':>10} {'p95':>10}")
+        for entry in summary:
+            print(f"{entry['metric']:<20} {entry['p5']:>10.3g} {entry['p50']:>10.3g} {entry['p95']:>10.3g}")
+    return 0
+
+
 def command_validate(args):
     from fmpy.validation import validate_fmu
     from cosim.build import build_all
@@ -226,6 +276,19 @@ def make_parser():
     p.add_argument("--step-size", type=float, default=1e-3, help="communication step in s (default: 0.001)")
     p.add_argument("--out", default=str(Path("out") / "compare"), help="output folder (default: out/compare)")
     p.add_argument("--no-plots", action="store_true", help="write no figures")
+    p = add("sweep", "Monte Carlo study / gain sweep of a scenario, in parallel on dask.", command_sweep)
+    p.add_argument("scenario", nargs="?", default="paper", help="scenario file or name (default: paper)")
+    p.add_argument("--vary", action="append", metavar="C.V=DIST",
+                   help="a random parameter: uniform(low,high), normal(mean,sd) or choice(a,b,...) (repeatable)")
+    p.add_argument("--grid", action="append", metavar="C.V=START:STOP:COUNT", help="a swept parameter (repeatable)")
+    p.add_argument("--samples", type=int, default=100, help="random draws per grid point (default: 100)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the draws (default: 0)")
+    p.add_argument("--workers", type=int, default=2, help="local worker processes (0: serial, no dask; default: 2)")
+    p.add_argument("--scheduler", help="address of an existing dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--controller", choices=["ANSFTSMC", "NSTSMC", "NSFTSMC"], help="swap the controller FMU")
+    p.add_argument("--stop-time", type=float, help="stop time of each run in s (default: the scenario's)")
+    p.add_argument("--step-size", type=float, help="communication step in s (default: the scenario's)")
+    p.add_argument("--out", default=str(Path("out") / "sweep"), help="output folder (default: out/sweep)")
     p = add("validate", "Validate FMUs with fmpy; exit 1 if any has a problem.", command_validate)
     p.add_argument("fmus", nargs="*", help="FMU files (default: the project's FMUs)")
     p = add("info", "List the variables of an FMU with units and defaults.", command_info)

@@ -141,7 +141,7 @@ class _Component(_Description):
         self.messages = []
         self.fmu = None
 
-    def instantiate(self, start_time):
+    def instantiate(self):
         self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self.unzip_dir,
                              modelIdentifier=self.description.coSimulation.modelIdentifier,
                              instanceName=self.name)
@@ -159,7 +159,6 @@ class _Component(_Description):
         addLoggerProxy(ctypes.byref(callbacks))
         self._callbacks = callbacks  # keep the ctypes structure alive
         self.fmu.instantiate(callbacks=callbacks, loggingOn=False)
-        self.fmu.setupExperiment(startTime=start_time)
         # the C functions with fmpy's ctypes prototypes, called without its Python wrapper
         self.get_real = self.fmu._functions["fmi2GetReal"]
         self.set_real = self.fmu._functions["fmi2SetReal"]
@@ -362,33 +361,90 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
         Structured array with a ``time`` field [s] and one float field per recorded
         variable, named ``component.variable``.
     """
-    if master not in (GAUSS_SEIDEL, JACOBI):
-        raise SystemDescriptionError(f"master = '{master}' is not one of {GAUSS_SEIDEL}, {JACOBI}")
-    if not (step_size > 0 and math.isfinite(step_size)):
-        raise SystemDescriptionError(f"step_size = {step_size!r} must be a finite number > 0")
-    if not (stop_time > start_time and math.isfinite(stop_time)):
-        raise SystemDescriptionError(f"stop_time = {stop_time!r} must be finite and > start_time = {start_time!r}")
-    _, names = check_system(system, parameters)
-    values = merge_parameters(system.parameters, parameters)
-    workdir = tempfile.mkdtemp(prefix="cosim_")
-    components = {}
-    try:
-        for name, path in system.components.items():
-            components[name] = _Component(name, path, workdir)
-        order = [components[name] for name in system.step_order()]
-        transfers = _transfers(system, components, order)
-        recorders = _recorders(names, components)
+    with Simulation(system) as simulation:
+        return simulation.run(stop_time=stop_time, step_size=step_size, parameters=parameters, master=master,
+                              start_time=start_time, progress=progress, initial_exchange=initial_exchange,
+                              output_interval=output_interval)
+
+
+class Simulation:
+    """A system whose FMUs are unpacked and instantiated once, then run any number of times.
+
+    Between runs every instance is reset with ``fmi2Reset`` (which FMI 2.0 allows from
+    any state, the error state included), so a run that failed does not affect the next.
+    Use as a context manager, or call :meth:`close`.
+
+    Parameters
+    ----------
+    system : System
+        Components, connections, parameters, step order and recorded variables.
+    """
+
+    def __init__(self, system):
+        _, self.names = check_system(system)
+        self.system = system
+        self._workdir = tempfile.mkdtemp(prefix="cosim_")
+        self.components = {}
+        self._used = False
+        try:
+            for name, path in system.components.items():
+                self.components[name] = _Component(name, path, self._workdir)
+            self.order = [self.components[name] for name in system.step_order()]
+            self.transfers = _transfers(system, self.components, self.order)
+            self.recorders = _recorders(self.names, self.components)
+            for component in self.order:
+                component.instantiate()
+        except BaseException:
+            self.close()
+            raise
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self):
+        """Free the instances and remove the unpacked FMUs."""
+        for component in self.components.values():
+            if component.fmu is not None:
+                try:
+                    component.fmu.freeInstance()
+                except Exception:  # freeing after a failed call must not hide the failure
+                    pass
+                component.fmu = None
+            _LOG_SINKS.pop(getattr(component, "_log_key", None), None)
+        self.components = {}
+        shutil.rmtree(self._workdir, ignore_errors=True)
+
+    def run(self, stop_time=10.0, step_size=1e-3, parameters=None, master=GAUSS_SEIDEL, start_time=0.0,
+            progress=None, initial_exchange=True, output_interval=None):
+        """One co-simulation; the arguments are those of :func:`simulate`."""
+        if master not in (GAUSS_SEIDEL, JACOBI):
+            raise SystemDescriptionError(f"master = '{master}' is not one of {GAUSS_SEIDEL}, {JACOBI}")
+        if not (step_size > 0 and math.isfinite(step_size)):
+            raise SystemDescriptionError(f"step_size = {step_size!r} must be a finite number > 0")
+        if not (stop_time > start_time and math.isfinite(stop_time)):
+            raise SystemDescriptionError(f"stop_time = {stop_time!r} must be finite and > start_time = {start_time!r}")
+        if parameters:
+            check_system(self.system, parameters, descriptions=self.components)
+        values = merge_parameters(self.system.parameters, parameters)
+        order, transfers, recorders = self.order, self.transfers, self.recorders
         n_steps = max(1, math.ceil((stop_time - start_time) / step_size - 1e-9))
         every = _record_every(output_interval, step_size)
-        data = np.empty((n_steps // every + 2, len(names) + 1))
+        data = np.empty((n_steps // every + 2, len(self.names) + 1))
         row = 1
         current, t = None, None
         try:
             for component in order:
                 current = component
-                component.instantiate(start_time)
+                component.messages.clear()
+                if self._used:
+                    component.fmu.reset()
+            self._used = True
             for component in order:
                 current = component
+                component.fmu.setupExperiment(startTime=start_time)
                 component.fmu.enterInitializationMode()
                 for name, value in values.get(component.name, {}).items():
                     component.set_value(name, value)
@@ -428,23 +484,14 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
             where = f"component '{current.name}'" if current is not None else "an FMU"
             where += " during initialisation" if t is None else f" at t = {t:.6g} s"
             messages = "; ".join(f"[{status}] {text}" for status, text in current.messages[-5:]) if current else ""
-            raise CosimError(f"{where}: {str(exc).rstrip('.')}" + (f"; the FMU logged: {messages}" if messages else "")) from None
-        names = ["time"] + names
+            raise CosimError(f"{where}: {str(exc).rstrip('.')}"
+                             + (f"; the FMU logged: {messages}" if messages else "")) from None
+        names = ["time"] + self.names
         data = data[:row]
         result = np.empty(data.shape[0], dtype=[(name, np.float64) for name in names])
         for i, name in enumerate(names):
             result[name] = data[:, i]
         return result
-    finally:
-        for component in components.values():
-            if component.fmu is not None:
-                try:
-                    component.fmu.freeInstance()
-                except Exception:  # freeing after a failed call must not hide the failure
-                    pass
-                component.fmu = None
-            _LOG_SINKS.pop(getattr(component, "_log_key", None), None)
-        shutil.rmtree(workdir, ignore_errors=True)
 
 
 def _record_every(output_interval, step_size):

@@ -15,7 +15,8 @@ class Instance:
     def __init__(self, path, name="instance", start_time=0.0):
         self._workdir = tempfile.TemporaryDirectory()
         self.component = _Component(name, path, self._workdir.name)
-        self.component.instantiate(start_time)
+        self.component.instantiate()
+        self.component.fmu.setupExperiment(startTime=start_time)
         self.fmu = self.component.fmu
         self.vr = {v.name: v.valueReference for v in self.component.description.modelVariables}
         self.messages = self.component.messages

@@ -156,7 +156,8 @@ def command_compare(args):
 
 def command_sweep(args):
     from cosim.build import build_all
-    from cosim.scenario import load_scenario
+    from cosim.master import SystemDescriptionError, check_system
+    from cosim.scenario import ScenarioError, load_scenario
     from cosim.sweep import Grid, SweepError, Vary, study_runs, sweep, write_study
 
     try:
@@ -176,9 +177,6 @@ def command_sweep(args):
         overrides.setdefault(component, {})[variable] = 1.0   # checked as a number, replaced per run
     scenario = load_scenario(args.scenario, build_dir=args.build_dir, controller=args.controller,
                              stop_time=args.stop_time, step_size=args.step_size)
-    from cosim.master import check_system
-    from cosim.scenario import ScenarioError
-    from cosim.master import SystemDescriptionError
     try:
         check_system(scenario.system, overrides)
     except SystemDescriptionError as exc:

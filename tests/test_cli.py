@@ -60,3 +60,15 @@ def test_validate_command(fmu_dir, tmp_path):
     broken.write_bytes(b"not a zip")
     done = cli("validate", str(broken), cwd=tmp_path)
     assert done.returncode == 1 and "problem" in done.stdout
+
+
+def test_info_lists_variables_with_units(fmu_dir, tmp_path):
+    done = cli("info", str(fmu_dir / "ANSFTSMC.fmu"), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0].startswith("ANSFTSMC (FMI 2.0, guid {")
+    tau = next(line for line in lines if line.startswith("tau[1] "))
+    assert tau.split()[1:3] == ["output", "Real"] and "N.m" in tau
+    k1 = next(line for line in lines if line.startswith("k1 "))
+    assert k1.split()[1:5] == ["parameter", "Real", "2.5", "1/s"]
+    assert cli("info", "missing.fmu", cwd=tmp_path).returncode == 2

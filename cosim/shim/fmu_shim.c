@@ -53,21 +53,48 @@ typedef struct Shim {
     char **categories;
 } Shim;
 
+/* every FMI 2.0 co-simulation function, once */
+#define FMI2_FUNCTIONS(X) \
+    X(fmi2GetTypesPlatform) \
+    X(fmi2GetVersion) \
+    X(fmi2SetDebugLogging) \
+    X(fmi2Instantiate) \
+    X(fmi2FreeInstance) \
+    X(fmi2SetupExperiment) \
+    X(fmi2EnterInitializationMode) \
+    X(fmi2ExitInitializationMode) \
+    X(fmi2Terminate) \
+    X(fmi2Reset) \
+    X(fmi2GetReal) \
+    X(fmi2GetInteger) \
+    X(fmi2GetBoolean) \
+    X(fmi2GetString) \
+    X(fmi2SetReal) \
+    X(fmi2SetInteger) \
+    X(fmi2SetBoolean) \
+    X(fmi2SetString) \
+    X(fmi2GetFMUstate) \
+    X(fmi2SetFMUstate) \
+    X(fmi2FreeFMUstate) \
+    X(fmi2SerializedFMUstateSize) \
+    X(fmi2SerializeFMUstate) \
+    X(fmi2DeSerializeFMUstate) \
+    X(fmi2GetDirectionalDerivative) \
+    X(fmi2SetRealInputDerivatives) \
+    X(fmi2GetRealOutputDerivatives) \
+    X(fmi2DoStep) \
+    X(fmi2CancelStep) \
+    X(fmi2GetStatus) \
+    X(fmi2GetRealStatus) \
+    X(fmi2GetIntegerStatus) \
+    X(fmi2GetBooleanStatus) \
+    X(fmi2GetStringStatus)
+
 static struct {
     void *handle;
-    char error[1024];
+    char error[8192];
 #define DECLARE(name) name##TYPE *name;
-    DECLARE(fmi2GetTypesPlatform) DECLARE(fmi2GetVersion) DECLARE(fmi2SetDebugLogging)
-    DECLARE(fmi2Instantiate) DECLARE(fmi2FreeInstance) DECLARE(fmi2SetupExperiment)
-    DECLARE(fmi2EnterInitializationMode) DECLARE(fmi2ExitInitializationMode) DECLARE(fmi2Terminate)
-    DECLARE(fmi2Reset) DECLARE(fmi2GetReal) DECLARE(fmi2GetInteger) DECLARE(fmi2GetBoolean)
-    DECLARE(fmi2GetString) DECLARE(fmi2SetReal) DECLARE(fmi2SetInteger) DECLARE(fmi2SetBoolean)
-    DECLARE(fmi2SetString) DECLARE(fmi2GetFMUstate) DECLARE(fmi2SetFMUstate) DECLARE(fmi2FreeFMUstate)
-    DECLARE(fmi2SerializedFMUstateSize) DECLARE(fmi2SerializeFMUstate) DECLARE(fmi2DeSerializeFMUstate)
-    DECLARE(fmi2GetDirectionalDerivative) DECLARE(fmi2SetRealInputDerivatives)
-    DECLARE(fmi2GetRealOutputDerivatives) DECLARE(fmi2DoStep) DECLARE(fmi2CancelStep)
-    DECLARE(fmi2GetStatus) DECLARE(fmi2GetRealStatus) DECLARE(fmi2GetIntegerStatus)
-    DECLARE(fmi2GetBooleanStatus) DECLARE(fmi2GetStringStatus)
+    FMI2_FUNCTIONS(DECLARE)
 #undef DECLARE
 } lib;
 
@@ -122,17 +149,7 @@ static void load(void) {
         return;
     }
 #define LOAD(name) lib.name = (name##TYPE *)dlsym(lib.handle, #name);
-    LOAD(fmi2GetTypesPlatform) LOAD(fmi2GetVersion) LOAD(fmi2SetDebugLogging)
-    LOAD(fmi2Instantiate) LOAD(fmi2FreeInstance) LOAD(fmi2SetupExperiment)
-    LOAD(fmi2EnterInitializationMode) LOAD(fmi2ExitInitializationMode) LOAD(fmi2Terminate)
-    LOAD(fmi2Reset) LOAD(fmi2GetReal) LOAD(fmi2GetInteger) LOAD(fmi2GetBoolean)
-    LOAD(fmi2GetString) LOAD(fmi2SetReal) LOAD(fmi2SetInteger) LOAD(fmi2SetBoolean)
-    LOAD(fmi2SetString) LOAD(fmi2GetFMUstate) LOAD(fmi2SetFMUstate) LOAD(fmi2FreeFMUstate)
-    LOAD(fmi2SerializedFMUstateSize) LOAD(fmi2SerializeFMUstate) LOAD(fmi2DeSerializeFMUstate)
-    LOAD(fmi2GetDirectionalDerivative) LOAD(fmi2SetRealInputDerivatives)
-    LOAD(fmi2GetRealOutputDerivatives) LOAD(fmi2DoStep) LOAD(fmi2CancelStep)
-    LOAD(fmi2GetStatus) LOAD(fmi2GetRealStatus) LOAD(fmi2GetIntegerStatus)
-    LOAD(fmi2GetBooleanStatus) LOAD(fmi2GetStringStatus)
+    FMI2_FUNCTIONS(LOAD)
 #undef LOAD
     if (lib.fmi2Instantiate == NULL || lib.fmi2DoStep == NULL) {
         snprintf(lib.error, sizeof lib.error, "%s does not export the FMI 2.0 functions", path);

@@ -73,37 +73,35 @@ def test_fuzzed_parameters_inputs_and_step_sizes(fmu_dir, model):
 
 
 def test_calls_in_the_wrong_state(fmu_dir):
-    cases = []
+    def check(instance, status, message):
+        assert status == ERROR, message
+        assert instance.errors()[-1] == message
+        instance.free()
+
     instance = Instance(fmu_dir / "ANSFTSMC.fmu")
-    cases.append((instance.status("fmi2ExitInitializationMode"),
-                  "fmi2ExitInitializationMode is not allowed in the instantiated state (allowed in: initialization mode)"))
-    instance.free()
+    check(instance, instance.status("fmi2ExitInitializationMode"),
+          "fmi2ExitInitializationMode is not allowed in the instantiated state (allowed in: initialization mode)")
     instance = Instance(fmu_dir / "ANSFTSMC.fmu")
     assert instance.status("fmi2EnterInitializationMode") == OK
-    cases.append((instance.status("fmi2EnterInitializationMode"),
-                  "fmi2EnterInitializationMode is not allowed in the initialization mode state (allowed in: instantiated)"))
-    instance.free()
+    check(instance, instance.status("fmi2EnterInitializationMode"),
+          "fmi2EnterInitializationMode is not allowed in the initialization mode state (allowed in: instantiated)")
     instance = Instance(fmu_dir / "TwoLinkArm.fmu")
     assert instance.initialize() == OK and instance.status("fmi2Terminate") == OK
-    cases.append((instance.do_step(0.0, 1e-3), "fmi2DoStep is not allowed in the terminated state (allowed in: step mode)"))
-    instance.free()
+    check(instance, instance.do_step(0.0, 1e-3),
+          "fmi2DoStep is not allowed in the terminated state (allowed in: step mode)")
     instance = Instance(fmu_dir / "TwoLinkArm.fmu")
     assert instance.initialize() == OK
-    cases.append((instance.status("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0),
-                  "fmi2SetupExperiment is not allowed in the step mode state (allowed in: instantiated)"))
-    instance.free()
-    for status, message in cases:
-        assert status == ERROR, message
-    # each message was logged by the instance it concerns (checked in the helper's log)
+    check(instance, instance.status("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0),
+          "fmi2SetupExperiment is not allowed in the step mode state (allowed in: instantiated)")
 
 
 def test_plant_refuses_a_non_finite_state(fmu_dir):
     arm = Instance(fmu_dir / "TwoLinkArm.fmu")
     assert arm.initialize() == OK
     assert arm.set_real({"tau[1]": 1e300, "tau[2]": -1e300}) == OK
-    statuses = [arm.do_step(k * 1e-3, 1e-3) for k in range(3)]
-    assert ERROR in statuses
-    assert any(m.startswith("fmi2DoStep failed") or "became non-finite" in m for m in arm.errors())
+    assert arm.do_step(0.0, 1e-3) == ERROR
+    assert arm.errors() == ["the arm state became non-finite at t = 0.001: [nan, nan, nan, nan]; the torques"
+                            " or the step size are too large for this model"]
     status, q = arm.get_real(["q[1]", "q[2]"])
     assert status == OK and all(math.isfinite(x) for x in q)  # the last finite state is kept
     arm.free()

@@ -82,14 +82,16 @@ def _step_loop(controller, arm, t0, n, h=1e-3):
     return np.array(outputs)
 
 
+def _get_state(instance):
+    state = ctypes.c_void_p()
+    assert instance.status("fmi2GetFMUstate", ctypes.byref(state)) == OK
+    return state
+
+
 def test_get_and_set_fmu_state_gives_bit_identical_reruns(fmu_dir):
     controller, arm = _closed_loop_instances(fmu_dir)
     _step_loop(controller, arm, 0.0, 3000)
-    states = []
-    for instance in (controller, arm):
-        state = ctypes.c_void_p()
-        assert instance.status("fmi2GetFMUstate", ctypes.byref(state)) == OK
-        states.append(state)
+    states = [_get_state(instance) for instance in (controller, arm)]
     first = _step_loop(controller, arm, 3.0, 2000)
     for instance, state in zip((controller, arm), states):
         assert instance.status("fmi2SetFMUstate", state) == OK
@@ -105,9 +107,8 @@ def test_serialized_state_continues_identically_in_a_fresh_instance(fmu_dir):
     _step_loop(controller, arm, 0.0, 1500)
     blobs = []
     for instance in (controller, arm):
-        state = ctypes.c_void_p()
+        state = _get_state(instance)
         size = ctypes.c_size_t()
-        assert instance.status("fmi2GetFMUstate", ctypes.byref(state)) == OK
         assert instance.status("fmi2SerializedFMUstateSize", state, ctypes.byref(size)) == OK
         buffer = (ctypes.c_char * size.value)()
         assert instance.status("fmi2SerializeFMUstate", state, buffer, size) == OK

@@ -8,11 +8,13 @@ and none misses one that is).
 """
 import ctypes
 import math
+from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
 
 from ansftsmc.build import MODELS
+from ansftsmc.robots import ROBOT_DIR, build_robot
 from cosim import simulate
 from ansftsmc.paper import paper_system
 from fmi_helpers import ERROR, OK, Instance
@@ -21,6 +23,35 @@ from fmi_helpers import ERROR, OK, Instance
 INPUTS = {"q[1]": 0.3, "q[2]": -0.2, "dq[1]": 0.1, "dq[2]": 0.4, "q_ref[1]": 1.1, "q_ref[2]": 0.9,
           "dq_ref[1]": 0.2, "dq_ref[2]": -0.1, "ddq_ref[1]": 0.05, "ddq_ref[2]": 0.3,
           "tau[1]": 3.0, "tau[2]": -2.0, "tau_ext[1]": 0.5, "tau_ext[2]": 0.1}
+#: robots from URDFs: a serial 6-joint arm, two arms on one base (M block-diagonal: each arm's
+#: accelerations depend on its own joints only), a tree with a prismatic joint
+ROBOTS = {"UR5": ROBOT_DIR / "ur5.urdf", "TwoArms": Path(__file__).parent / "robots" / "two_arms.urdf",
+          "Branch": Path(__file__).parent / "robots" / "spatial_branch.urdf"}
+ROBOT_MODELS = [f"{robot}_{model}" for robot in ROBOTS for model in ("Arm", "Trajectory", "ANSFTSMC")] + [
+    "UR5_NSTSMC", "UR5_NSFTSMC"]
+
+
+#: initial states set away from the zero configuration, where a robot's M(q) can have zeros that
+#: hide a coupling (the UR5's at q = 0)
+STATES = {"q_start[1]": 0.4, "dq_start[1]": 0.25}
+
+
+def generic_value(name, values=INPUTS):
+    """A generic value for ``name`` in ``values``, or for joints past the given ones made from the
+    group's first element (so that no two joints are alike)."""
+    if name in values:
+        return values[name]
+    group, index = name[:-1].split("[")
+    return values[f"{group}[1]"] + 0.17 * (int(index) - 1)
+
+
+def base_value(variable):
+    """The value ``variable`` (an input or a Real parameter) has in the unperturbed evaluation."""
+    if variable.causality == "input":
+        return generic_value(variable.name)
+    if variable.name.startswith(("q_start[", "dq_start[")) and variable.name.count("[") == 1:
+        return generic_value(variable.name, STATES)
+    return float(variable.start)
 
 
 class Probe:
@@ -39,7 +70,8 @@ class Probe:
         assert instance.status("fmi2Reset") == OK
         assert instance.status("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0) == OK
         assert instance.status("fmi2EnterInitializationMode") == OK
-        inputs = {k: v for k, v in INPUTS.items() if k in self.variables and self.variables[k].causality == "input"}
+        inputs = {v.name: base_value(v) for v in self.knowns
+                  if v.causality == "input" or (v.type == "Real" and v.name.startswith(("q_start[", "dq_start[")))}
         assert instance.set_real(inputs) == OK
         if change is not None:
             variable, value = change
@@ -57,7 +89,7 @@ class Probe:
     def perturbed(self, variable):
         """A different valid value of ``variable`` (an input or a parameter)."""
         if variable.type == "Real":
-            start = INPUTS[variable.name] if variable.causality == "input" else float(variable.start)
+            start = base_value(variable)
             return start * 1.01 + (0.01 if start == 0 else 0.0)
         if variable.type == "Boolean":
             return 0 if variable.start in (True, "true") else 1
@@ -69,8 +101,17 @@ class Probe:
         return None if unknown.dependencies is None else {v.name for v in unknown.dependencies}
 
 
-@pytest.fixture(scope="module", params=sorted(MODELS))
+@pytest.fixture(scope="module")
+def robot_fmus(fmu_dir):
+    for robot, urdf in ROBOTS.items():
+        build_robot(urdf, fmu_dir, name=robot, log=lambda *_: None)
+    return fmu_dir
+
+
+@pytest.fixture(scope="module", params=sorted(MODELS) + ROBOT_MODELS)
 def probe(request, fmu_dir):
+    if "_" in request.param:
+        request.getfixturevalue("robot_fmus")
     probe = Probe(fmu_dir / f"{request.param}.fmu")
     yield probe
     probe.instance.free()
@@ -92,22 +133,45 @@ def test_undeclared_knowns_do_not_change_the_initial_outputs(probe):
 
 
 def test_every_declared_input_changes_the_output(probe):
+    # A robot controller declares tau on every input, by the robot's kinematic structure, not by its
+    # inertia values: a robot's M0(q) can have entries that are zero for every q (the UR5's M0[5][6]:
+    # its last link is symmetric about its axis), so there an input changes the output vector, not
+    # necessarily each element.  Everything else is exact element by element.
+    robot_law = "_" in probe.md.modelName and not probe.md.modelName.endswith(("_Arm", "_Trajectory"))
     base = probe.outputs_with()
+    changes = {}
     for output in probe.outputs:
         for name in probe.declared(output):
             known = probe.variables[name]
             if known.causality == "input":
-                changed = probe.outputs_with((known, probe.perturbed(known)))
-                assert changed[output] != base[output], f"{output} is declared on {name}, which does not change it"
+                if name not in changes:
+                    changes[name] = probe.outputs_with((known, probe.perturbed(known)))
+                changed = changes[name]
+                if robot_law:
+                    group = output.split("[")[0]
+                    assert any(changed[o] != base[o] for o in probe.outputs if o.split("[")[0] == group), \
+                        f"{group} is declared on {name}, which changes none of it"
+                else:
+                    assert changed[output] != base[output], f"{output} is declared on {name}, which does not change it"
 
 
-def test_the_loop_has_no_algebraic_loop_in_initialisation(fmu_dir):
+@pytest.mark.parametrize("arm", ["TwoLinkArm", "UR5_Arm", "TwoArms_Arm", "Branch_Arm"])
+def test_the_loop_has_no_algebraic_loop_in_initialisation(fmu_dir, robot_fmus, arm):
     # The arm's initial q, dq (what the controller reads) depend on parameters only.
-    md = read_model_description(str(fmu_dir / "TwoLinkArm.fmu"))
+    md = read_model_description(str(fmu_dir / f"{arm}.fmu"))
     for unknown in md.initialUnknowns:
         if unknown.variable.name.startswith(("q[", "dq[")):
             assert all(v.causality == "parameter" for v in unknown.dependencies)
             assert [v.name for v in unknown.dependencies] == [unknown.variable.name.replace("[", "_start[")]
+
+
+def test_separate_arms_on_one_base_do_not_depend_on_each_other(fmu_dir, robot_fmus):
+    md = read_model_description(str(fmu_dir / "TwoArms_Arm.fmu"))
+    for unknown in md.initialUnknowns:
+        if unknown.variable.name.startswith("ddq["):
+            own = (1, 2) if unknown.variable.name in ("ddq[1]", "ddq[2]") else (3, 4)
+            torques = {v.name for v in unknown.dependencies if v.name.startswith("tau[")}
+            assert torques == {f"tau[{j}]" for j in own}, unknown.variable.name
 
 
 # ---- Integer twins of the enumerations ------------------------------------------------------------

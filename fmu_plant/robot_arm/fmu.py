@@ -13,7 +13,8 @@ names its URDF joint.
 from fmu_common.slave import FmuSlave, non_negative, positive
 from fmu_common.units import JOINT_QUANTITIES
 from fmu_plant.substeps import checked_substeps
-from fmu_plant.robot_arm.rigid_body import RobotModel, forward_dynamics, friction_torque, with_parameters
+from fmu_plant.robot_arm.rigid_body import (RobotModel, base_subtree_roots, forward_dynamics, friction_torque,
+                                            with_parameters)
 
 def joint_labels(model):
     """``'joint <i> (<URDF name>, <type>)'`` for each joint of ``model``."""
@@ -54,6 +55,10 @@ def read_robot_model(slave, base, mass_scale=None):
                            friction=slave.vector("friction"), gravity=slave.vector("gravity"))
 
 
+#: the inputs and parameters of each joint that its subtree's accelerations depend on
+PER_JOINT_KNOWNS = ("tau", "tau_ext", "q_start", "dq_start", "mass", "armature", "damping", "friction")
+
+
 class RobotArm(FmuSlave):
     """A robot arm from a URDF; the build sets :attr:`robot` (a RobotModel dict) on a subclass."""
 
@@ -80,6 +85,14 @@ class RobotArm(FmuSlave):
         self.parameter("max_internal_step", 5e-4, "Time", "Longest RK4 sub-step inside a communication step",
                        valid=positive())
         self.state = zeros + zeros
+        self.set_initial_dependencies("q", ("q_start[{i}]",))
+        self.set_initial_dependencies("dq", ("dq_start[{i}]",))
+        # ddq_i = forward dynamics of joint i's subtree off the base: its joints' knowns, and gravity
+        roots = base_subtree_roots(base.parents)
+        for i in range(n):
+            joints = [j + 1 for j in range(n) if roots[j] == roots[i]]
+            self.set_initial_dependencies(f"ddq[{i + 1}]", [f"{name}[{j}]" for name in PER_JOINT_KNOWNS
+                                                           for j in joints] + ["gravity"])
 
     def read_parameters(self):
         self.model = read_robot_model(self, self.base)

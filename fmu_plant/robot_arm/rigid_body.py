@@ -160,6 +160,23 @@ def _check_rotation(r, where):
 # --------------------------------------------------------------------------------------------
 # The model
 
+def base_subtree_roots(parents):
+    """For each joint, the joint of its subtree that hangs from the fixed base.
+
+    Joints of different such subtrees do not interact: M(q) is block-diagonal over them and
+    each subtree's accelerations depend only on its own joints' torques, states and bodies.
+
+    Parameters
+    ----------
+    parents : sequence of int
+        Parent joint of each joint (-1: the base), parents before children.
+    """
+    roots = []
+    for parent in parents:
+        roots.append(len(roots) if parent < 0 else roots[parent])
+    return roots
+
+
 class RobotModel:
     """A fixed-base kinematic tree of rigid bodies, built from a plain dict.
 

@@ -30,6 +30,9 @@ class JointTrajectory(FmuSlave):
         self.parameter("frequency", [0.5] * n, "Frequency", [f"Frequency of the sine of {x} [Hz]" for x in labels],
                        valid=non_negative())
         self.parameter("phase", zeros, "Angle", [f"Phase of the sine of {x}" for x in labels])
+        for output in ("q_ref", "dq_ref", "ddq_ref"):   # joint i's reference: its own parameters only
+            self.set_initial_dependencies(output, ("q_start[{i}]", "q_goal[{i}]", "move_start", "duration",
+                                                   "amplitude[{i}]", "frequency[{i}]", "phase[{i}]"))
 
     def read_parameters(self):
         names = ("q_start", "q_goal", "amplitude", "frequency", "phase")

@@ -7,6 +7,7 @@ handles reaching a new instance, a Python thread state created and destroyed on 
 """
 import shutil
 import subprocess
+import sys
 import sysconfig
 import threading
 from pathlib import Path
@@ -215,3 +216,120 @@ def test_fmpy_from_python_threads_matches_the_main_thread(fmu_dir):
         assert not thread.is_alive()
     for got, want in zip(results, expected):
         np.testing.assert_array_equal(got, want)
+
+
+# ---- the gate (one thread at a time into Python, shared by every FMU of the process) -------------
+
+GIL_HOLDER = r'''
+import ctypes, sys, threading
+sys.path.insert(0, sys.argv[2])
+from fmi_helpers import Instance, OK
+
+def trajectory(arm, tau1, steps, call):
+    vr_tau, vr_q = (ctypes.c_uint32 * 2)(arm.vr["tau[1]"], arm.vr["tau[2]"]), (ctypes.c_uint32 * 2)(
+        arm.vr["q[1]"], arm.vr["q[2]"])
+    tau, q, out = (ctypes.c_double * 2)(tau1, -3.0), (ctypes.c_double * 2)(), []
+    for k in range(steps):
+        assert call("fmi2SetReal", arm.fmu.component, vr_tau, 2, tau) == OK
+        assert call("fmi2DoStep", arm.fmu.component, k * 1e-3, 1e-3, 1) == OK
+        assert call("fmi2GetReal", arm.fmu.component, vr_q, 2, q) == OK
+        out.append(tuple(q))
+    return out
+
+def with_gil(library):   # ctypes.PyDLL keeps the GIL during the call, as some Python hosts do
+    dll = ctypes.PyDLL(library)
+    for name in ("fmi2SetReal", "fmi2GetReal"):
+        getattr(dll, name).argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p]
+    dll.fmi2DoStep.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+    return lambda name, *args: getattr(dll, name)(*args)
+
+def without_gil(arm):    # fmpy's CDLL functions give the GIL back during the call
+    return lambda name, *args: int(getattr(arm.fmu, name)(*args) or 0)
+
+arms = [Instance(sys.argv[1], f"arm{i}") for i in range(3)]
+for arm in arms:
+    assert arm.initialize() == OK
+results = [None] * 3
+calls = [with_gil(arms[0].fmu.dll._name), without_gil(arms[1]), without_gil(arms[2])]
+threads = [threading.Thread(target=lambda i=i: results.__setitem__(i, trajectory(arms[i], 12.0 + i, 400, calls[i])))
+           for i in (1, 2)]
+for thread in threads:
+    thread.start()
+results[0] = trajectory(arms[0], 12.0, 400, calls[0])
+for thread in threads:
+    thread.join()
+alone = []
+for i in range(3):
+    arm = Instance(sys.argv[1], f"alone{i}")
+    assert arm.initialize() == OK
+    alone.append(trajectory(arm, 12.0 + i, 400, without_gil(arm)))
+print("same", int(results == alone))
+'''
+
+
+def test_a_caller_holding_the_gil_does_not_deadlock_at_the_gate(fmu_dir, tmp_path):
+    # The main thread calls through ctypes.PyDLL (GIL held) while two Python threads call other
+    # instances through fmpy (GIL released, so they pass the gate and then wait for the GIL).
+    # Were the GIL holder to wait at the gate, it would wait for a thread that waits for its GIL.
+    script = tmp_path / "gil_holder.py"
+    script.write_text(GIL_HOLDER)
+    done = subprocess.run([sys.executable, str(script), str(fmu_dir / "TwoLinkArm.fmu"),
+                           str(Path(__file__).resolve().parent)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and "same 1" in done.stdout, done.stdout + done.stderr
+
+
+def test_every_fmu_of_the_process_shares_one_gate(fmu_dir):
+    import ctypes
+
+    instances = [Instance(fmu_dir / f"{model}.fmu") for model in ("TwoLinkArm", "ANSFTSMC", "PaperTrajectory")]
+    gates = []
+    for instance in instances:
+        function = instance.fmu.dll.ansftsmc_shim_gate
+        function.restype = ctypes.c_void_p
+        gates.append(function())
+        instance.free()
+    get_pointer = ctypes.PYFUNCTYPE(ctypes.c_void_p, ctypes.py_object, ctypes.c_char_p)(
+        ("PyCapsule_GetPointer", ctypes.pythonapi))
+    shared = get_pointer(getattr(sys, "_ansftsmc_shim_gate_v1"), b"_ansftsmc_shim_gate_v1")
+    assert gates[0] is not None and gates == [shared] * 3
+
+
+FORK_DURING_A_CALL = r"""
+import os, sys, threading, time
+sys.path.insert(0, sys.argv[2])
+from fmi_helpers import Instance, OK
+
+busy, other = Instance(sys.argv[1], "busy"), Instance(sys.argv[1], "other")
+assert busy.initialize({"max_internal_step": 1e-5}) == OK and other.initialize() == OK
+inside = threading.Event()
+def long_step():               # 100,000 RK4 sub-steps: the thread holds the gate for about 0.5 s
+    inside.set()
+    assert busy.do_step(0.0, 1.0) == OK
+thread = threading.Thread(target=long_step)
+thread.start()
+inside.wait()
+time.sleep(0.05)
+pid = os.fork()                # the child has no thread in the call, and the gate as it was
+if pid == 0:
+    os._exit(0 if other.do_step(0.0, 1e-3) == OK else 1)
+for _ in range(400):           # 20 s
+    done, status = os.waitpid(pid, os.WNOHANG)
+    if done:
+        break
+    time.sleep(0.05)
+else:
+    os.kill(pid, 9)
+    os.waitpid(pid, 0)
+    status = None
+thread.join()
+print("child", "hung" if status is None else os.waitstatus_to_exitcode(status))
+"""
+
+
+def test_a_child_forked_during_another_threads_call_can_call_the_fmus(fmu_dir, tmp_path):
+    # multiprocessing's fork start method, with a thread of the parent inside an FMU call
+    script = tmp_path / "fork.py"
+    script.write_text(FORK_DURING_A_CALL)
+    done = subprocess.run([sys.executable, str(script), str(fmu_dir / "TwoLinkArm.fmu"),
+                           str(Path(__file__).resolve().parent)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and "child 0" in done.stdout, done.stdout + done.stderr

@@ -34,17 +34,23 @@
  *      gives back the GIL instead of creating and destroying a thread state
  *      -- see "Thread states";
  *   9. releases pythonfmu's Python state at process exit before pythonfmu's
- *      static destructors run (see release_at_exit below).
+ *      static destructors run (see release_at_exit below);
+ *  10. lets one host thread at a time into Python, through a gate shared by every
+ *      FMU of the process, at which the others spin briefly before they sleep, so
+ *      that a host stepping several FMUs on several threads at once hands the GIL
+ *      over without a futex wake-up and a sleep per call -- see "The gate".
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <pthread.h>
+#include <sched.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
+#include <time.h>
 
 #include "fmi2Functions.h"
 
@@ -131,6 +137,15 @@ static struct {
     void (*Eval_RestoreThread)(void *);
     void (*ThreadState_Clear)(void *);
     void (*ThreadState_Delete)(void *);
+    int (*GILState_Check)(void);
+    void *(*Import_AddModule)(const char *);
+    void *(*Module_GetDict)(void *);
+    void *(*Dict_SetDefault)(void *, void *, void *);
+    void *(*Unicode_FromString)(const char *);
+    void *(*Capsule_New)(void *, const char *, void *);
+    void *(*Capsule_GetPointer)(void *, const char *);
+    void (*DecRef)(void *);
+    void (*Err_Clear)(void);
 } py;
 #define PYGILSTATE_UNLOCKED 1 /* enum {PyGILState_LOCKED, PyGILState_UNLOCKED} of pystate.h */
 
@@ -339,6 +354,149 @@ static void keep_thread_state(void) {
 #endif
 }
 
+
+/*
+ * The gate.  pythonfmu takes the GIL for each call and gives it back after it.  When a host
+ * calls FMUs on several threads at once (Ecos's worker threads; libcosim's, with more than
+ * two CPUs), a thread that finds the GIL taken sleeps on CPython's condition variable until
+ * the holder drops it: a futex wake-up, a sleep and often an inter-processor interrupt per
+ * call, which cost more than the call on a virtual machine.  So every call from a thread
+ * that does not hold the GIL first passes a gate -- a mutex shared by every FMU with this
+ * shim in the process -- and a thread that finds the gate shut spins on it for up to
+ * SHIM_SPIN_US microseconds (ANSFTSMC_SHIM_SPIN_US overrides; 0, or a single CPU: never)
+ * before it sleeps on the mutex.  The holder releases the GIL before the gate, so the next
+ * thread takes both without waiting, and nothing ever waits on the GIL inside the gate but
+ * the holder.  A thread that holds the GIL (a Python thread calling through ctypes.PyDLL,
+ * a host logger called back by the model) skips the gate: waiting there while holding the
+ * GIL would deadlock against the gate's holder, which waits for the GIL.  Calls nested on
+ * the gate's holder pass through.  The gate is shared through the interpreter, which all
+ * FMUs of a process share: a capsule in the sys module, made by the first shim copy that
+ * needs it (its memory, the capsule's name included, is never freed: the capsule outlives
+ * the library of the FMU that made it, which the host may unload).
+ */
+#ifndef SHIM_SPIN_US
+#define SHIM_SPIN_US 50
+#endif
+#define GATE_NAME "_ansftsmc_shim_gate_v1"
+typedef struct Gate {
+    pthread_mutex_t mutex;
+    int shut;            /* a thread holds the mutex (what the spinners read) */
+    int depth;           /* nesting of the holder's calls */
+    pthread_t holder;    /* valid while depth > 0 */
+    char name[32];       /* the capsule's name: it must outlive the shim copy that made it */
+} Gate;
+static Gate *gate = NULL;        /* the process's gate, once found */
+static int gate_looked_up = 0;   /* looked for it (found or not: only once) */
+static long spin_ns = -1;        /* how long to spin at a shut gate */
+
+static void relax(void) {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#elif defined(__aarch64__)
+    __asm__ __volatile__("yield");
+#endif
+}
+
+static long elapsed_ns(const struct timespec *since) {
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (now.tv_sec - since->tv_sec) * 1000000000L + (now.tv_nsec - since->tv_nsec);
+}
+
+/* In a child made by fork(), only the forking thread runs: a gate shut by another thread of the
+   parent would stay shut for ever.  (Every copy of the shim registers this; glibc drops a
+   library's handlers when it is unloaded.) */
+static void gate_after_fork(void) {
+    Gate *g = __atomic_load_n(&gate, __ATOMIC_ACQUIRE);
+    if (g == NULL || (g->depth > 0 && pthread_equal(g->holder, pthread_self()))) return; /* (ours: kept) */
+    pthread_mutex_init(&g->mutex, NULL);
+    g->shut = 0;
+    g->depth = 0;
+}
+
+/* find or make the process's gate; call with Python running, once per shim copy */
+static void look_up_gate(void) {
+    cpu_set_t cpus;
+    const char *spin = getenv("ANSFTSMC_SHIM_SPIN_US");
+    void *sys_module, *sys_dict = NULL, *key, *capsule = NULL, *found = NULL;
+    Gate *made;
+    int gil;
+    if (__atomic_exchange_n(&gate_looked_up, 1, __ATOMIC_ACQ_REL)) return;
+    spin_ns = 1000L * (spin != NULL && spin[0] != '\0' ? atol(spin) : SHIM_SPIN_US);
+    if (spin_ns < 0) spin_ns = 0;
+    if (sched_getaffinity(0, sizeof cpus, &cpus) == 0 && CPU_COUNT(&cpus) < 2) spin_ns = 0;
+    if (!py.GILState_Check || !py.Import_AddModule || !py.Module_GetDict || !py.Dict_SetDefault ||
+        !py.Unicode_FromString || !py.Capsule_New || !py.Capsule_GetPointer || !py.DecRef || !py.Err_Clear)
+        return;
+    if ((made = (Gate *)calloc(1, sizeof(Gate))) == NULL) return;
+    pthread_mutex_init(&made->mutex, NULL);
+    snprintf(made->name, sizeof made->name, "%s", GATE_NAME);
+    gil = py.GILState_Ensure();
+    /* new references: key, capsule; borrowed: the rest */
+    key = py.Unicode_FromString(GATE_NAME);
+    sys_module = key != NULL ? py.Import_AddModule("sys") : NULL;
+    if (sys_module != NULL) sys_dict = py.Module_GetDict(sys_module);
+    if (sys_dict != NULL) capsule = py.Capsule_New(made, made->name, NULL);
+    if (capsule != NULL) found = py.Dict_SetDefault(sys_dict, key, capsule); /* atomic under the GIL */
+    if (found != NULL) {
+        Gate *shared = (Gate *)py.Capsule_GetPointer(found, GATE_NAME);
+        if (shared != NULL && pthread_atfork(NULL, NULL, gate_after_fork) == 0)
+            __atomic_store_n(&gate, shared, __ATOMIC_RELEASE);
+        if (found == capsule) made = NULL;   /* ours is the process's gate now */
+    }
+    py.Err_Clear();
+    if (capsule != NULL) py.DecRef(capsule);
+    if (key != NULL) py.DecRef(key);
+    py.GILState_Release(gil);
+    free(made);   /* another copy's gate was there first, or none could be shared */
+}
+
+/* pass the gate before a call into pythonfmu; returns whether gate_leave must follow */
+static int gate_enter(void) {
+    Gate *g = __atomic_load_n(&gate, __ATOMIC_ACQUIRE);
+    pthread_t self = pthread_self();
+    struct timespec start;
+    unsigned spins = 0;
+    if (g == NULL || py.GILState_Check()) return 0;
+    if (__atomic_load_n(&g->depth, __ATOMIC_ACQUIRE) > 0 && pthread_equal(g->holder, self)) {
+        g->depth++;   /* a call from a host callback made without the GIL (only the holder sees itself) */
+        return 1;
+    }
+    if (pthread_mutex_trylock(&g->mutex) != 0) {
+        int got = 0;
+        if (spin_ns > 0) {
+            clock_gettime(CLOCK_MONOTONIC, &start);
+            while (!got) {
+                if (!__atomic_load_n(&g->shut, __ATOMIC_RELAXED)) got = pthread_mutex_trylock(&g->mutex) == 0;
+                if (got) break;
+                relax();
+                if ((++spins & 63) == 0 && elapsed_ns(&start) > spin_ns) break;
+            }
+        }
+        if (!got) pthread_mutex_lock(&g->mutex);
+    }
+    __atomic_store_n(&g->shut, 1, __ATOMIC_RELAXED);
+    g->holder = self;
+    __atomic_store_n(&g->depth, 1, __ATOMIC_RELEASE);
+    return 1;
+}
+
+/* for tests and diagnostics: the process's gate as this copy of the shim uses it (NULL before
+   the first call after an fmi2Instantiate, or if the gate could not be shared) */
+const void *ansftsmc_shim_gate(void) { return __atomic_load_n(&gate, __ATOMIC_ACQUIRE); }
+
+static void gate_leave(int entered) {
+    Gate *g = gate;
+    if (!entered) return;
+    if (g->depth > 1) {
+        g->depth--;
+        return;
+    }
+    __atomic_store_n(&g->depth, 0, __ATOMIC_RELEASE);
+    __atomic_store_n(&g->shut, 0, __ATOMIC_RELAXED);
+    pthread_mutex_unlock(&g->mutex);
+}
+
 static void *open_libpython(const char *path) {
     if (path == NULL || path[0] == '\0') return NULL;
     return dlopen(path, RTLD_NOW | RTLD_GLOBAL);
@@ -386,6 +544,15 @@ static void load(void) {
     PYTHON(Eval_RestoreThread, "PyEval_RestoreThread");
     PYTHON(ThreadState_Clear, "PyThreadState_Clear");
     PYTHON(ThreadState_Delete, "PyThreadState_Delete");
+    PYTHON(GILState_Check, "PyGILState_Check");
+    PYTHON(Import_AddModule, "PyImport_AddModule");
+    PYTHON(Module_GetDict, "PyModule_GetDict");
+    PYTHON(Dict_SetDefault, "PyDict_SetDefault");
+    PYTHON(Unicode_FromString, "PyUnicode_FromString");
+    PYTHON(Capsule_New, "PyCapsule_New");
+    PYTHON(Capsule_GetPointer, "PyCapsule_GetPointer");
+    PYTHON(DecRef, "Py_DecRef");
+    PYTHON(Err_Clear, "PyErr_Clear");
 #undef PYTHON
     if (!py.IsInitialized || !py.GILState_Ensure || !py.GILState_Release || !py.GILState_GetThisThreadState ||
         !py.Eval_SaveThread || !py.Eval_RestoreThread || !py.ThreadState_Clear || !py.ThreadState_Delete) {
@@ -549,21 +716,32 @@ static Shim *enter(fmi2Component c, const char *function) {
         return NULL;
     }
     keep_thread_state();
+    if (!__atomic_load_n(&gate_looked_up, __ATOMIC_RELAXED)) look_up_gate();
     begin(s);
     return s;
 }
 
 #define FORWARD(name, c, ...) \
     do { \
+        fmi2Status status_; \
+        int gated_; \
         Shim *s_ = enter(c, #name); \
         if (s_ == NULL) return fmi2Error; \
-        return finish(s_, lib.name(s_->inner, __VA_ARGS__)); \
+        gated_ = gate_enter(); \
+        status_ = lib.name(s_->inner, __VA_ARGS__); \
+        gate_leave(gated_); \
+        return finish(s_, status_); \
     } while (0)
 #define FORWARD0(name, c) \
     do { \
+        fmi2Status status_; \
+        int gated_; \
         Shim *s_ = enter(c, #name); \
         if (s_ == NULL) return fmi2Error; \
-        return finish(s_, lib.name(s_->inner)); \
+        gated_ = gate_enter(); \
+        status_ = lib.name(s_->inner); \
+        gate_leave(gated_); \
+        return finish(s_, status_); \
     } while (0)
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }

@@ -13,10 +13,15 @@ column is the largest difference of the joint angles from it.
 Cases: ours (Gauss-Seidel, the default, and Jacobi); libcosim 0.11.2 (libcosimpy 0.0.6) from the
 SSP archive of ``ansftsmc export-ssp`` (numWorkerThreads="0": the calling thread), from an archive
 with libcosim's default worker threads, and assembled through its API (worker threads: its API
-has no way to choose); Ecos 0.7.2 (ecospy) from the archive and through its API.
+has no way to choose); Ecos 0.7.2 (ecospy) from the archive and through its API.  The libcosim
+worker-thread case again with the process on one CPU (``os.sched_setaffinity``: the engine's
+threads inherit it), and Ecos with the shim's gate not spinning.  Then what the engines cost by
+themselves: the same loop with no-op C FMUs (``bench/noop_fmu.c`` in copies of the FMUs: same
+model descriptions, no Python, nothing computed).
 """
 import argparse
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -38,61 +43,93 @@ CASES = [
     ("ours, Jacobi", "ours-jacobi"),
     ("libcosim, SSP, no worker threads", "libcosim-ssp"),
     ("libcosim, SSP, default worker threads", "libcosim-ssp-threads"),
+    ("libcosim, SSP, default worker threads, process on one CPU", "libcosim-ssp-threads-pinned"),
     ("libcosim, API (worker threads)", "libcosim-api"),
     ("Ecos, SSP", "ecos-ssp"),
+    ("Ecos, SSP, the shim's gate without spinning (ANSFTSMC_SHIM_SPIN_US=0)", "ecos-ssp-nospin"),
     ("Ecos, API", "ecos-api"),
+    ("no-op C FMUs: libcosim, SSP, no worker threads", "noop-libcosim-ssp"),
+    ("no-op C FMUs: libcosim, SSP, default worker threads", "noop-libcosim-ssp-threads"),
+    ("no-op C FMUs: libcosim, SSP, default worker threads, process on one CPU", "noop-libcosim-ssp-threads-pinned"),
+    ("no-op C FMUs: Ecos, SSP", "noop-ecos-ssp"),
 ]
 
 
-def run_case(case, fmu_dir, archives, stop_time):
+def run_case(case, fmu_dirs, archives, stop_time):
     """One run of ``case``; returns the result (imports done before)."""
     from ansftsmc.paper import load
     from cosim import engines, simulate
 
-    scenario = load("paper", fmu_dir=fmu_dir)
+    fmus = "noop" if case.startswith("noop-") else "ours"
+    case = case.removeprefix("noop-").removesuffix("-pinned").removesuffix("-nospin")
+    scenario = load("paper", fmu_dir=fmu_dirs[fmus])
     scenario.system.record = RECORD
     if case == "ours-gs":
         return simulate(scenario.system, stop_time=stop_time, step_size=STEP)
     if case == "ours-jacobi":
         return simulate(scenario.system, stop_time=stop_time, step_size=STEP, master="jacobi")
     if case == "libcosim-ssp":
-        return engines.libcosim_ssp(archives["calling thread"], stop_time, RECORD, STEP)
+        return engines.libcosim_ssp(archives[fmus]["calling thread"], stop_time, RECORD, STEP)
     if case == "libcosim-ssp-threads":
-        return engines.libcosim_ssp(archives["worker threads"], stop_time, RECORD, STEP)
+        return engines.libcosim_ssp(archives[fmus]["worker threads"], stop_time, RECORD, STEP)
     if case == "libcosim-api":
         return engines.libcosim_system(scenario.system, stop_time, STEP, RECORD)
     if case == "ecos-ssp":
-        return engines.ecos_ssp(archives["calling thread"], stop_time, STEP, RECORD, parameter_set=scenario.name)
+        return engines.ecos_ssp(archives[fmus]["calling thread"], stop_time, STEP, RECORD,
+                                parameter_set=scenario.name)
     if case == "ecos-api":
         return engines.ecos_system(scenario.system, stop_time, STEP, RECORD)
     raise ValueError(case)
 
 
-def worker(case, fmu_dir, archives, stop_time, repeats, out):
+def worker(case, config, stop_time, repeats, out):
     import cosim.engines  # noqa: F401  (imports outside the timing)
-    if case.startswith("libcosim"):
+    if "libcosim" in case:
         import libcosimpy.CosimExecution  # noqa: F401
-    if case.startswith("ecos"):
+    if "ecos" in case:
         import ecospy  # noqa: F401
+    if case.endswith("-pinned"):   # the engine's threads, made later, inherit the affinity
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
-        result = run_case(case, fmu_dir, archives, stop_time)
+        result = run_case(case, config["fmu_dirs"], config["archives"], stop_time)
         times.append(time.perf_counter() - start)
     np.save(out, result)
     print(json.dumps(times))
+
+
+def noop_fmus(fmu_dir, target):
+    """Copies of the FMUs in ``fmu_dir`` with the binary of ``noop_fmu.c`` instead of theirs (same
+    model descriptions; no Python, no resources) in ``target``."""
+    import zipfile
+
+    from fmpy import read_model_description
+
+    from bench_threads import compile_c
+
+    target.mkdir(parents=True, exist_ok=True)
+    binary = target / "noop_fmu.so"
+    compile_c(Path(__file__).parent / "noop_fmu.c", binary, shared=True)
+    for fmu in fmu_dir.glob("*.fmu"):
+        identifier = read_model_description(str(fmu)).coSimulation.modelIdentifier
+        with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(target / fmu.name, "w") as copy:
+            for item in source.infolist():
+                if not item.filename.startswith(("binaries/", "resources/")):
+                    copy.writestr(item, source.read(item))
+            copy.write(binary, f"binaries/linux64/{identifier}.so")
+    return target
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--stop-time", type=float, default=10.0)
-    parser.add_argument("--worker", nargs=6, help=argparse.SUPPRESS)
+    parser.add_argument("--worker", nargs=4, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
-        case, fmu_dir, calling, threads, repeats, out = args.worker
-        worker(case, fmu_dir, {"calling thread": calling, "worker threads": threads}, args.stop_time,
-               int(repeats), out)
+        case, config, repeats, out = args.worker
+        worker(case, json.loads(config), args.stop_time, int(repeats), out)
         return
 
     from ansftsmc.build import build_all
@@ -102,15 +139,20 @@ def main():
     work = Path(tempfile.mkdtemp(prefix="bench_engines_"))
     fmu_dir = work / "fmus"
     build_all(fmu_dir, log=lambda *_: None)
-    scenario = load("paper", fmu_dir=fmu_dir)
-    archives = {"calling thread": export_ssp(scenario, work / "loop.ssp"),
-                "worker threads": export_ssp(scenario, work / "loop_threads.ssp", worker_threads=None)}
+    fmu_dirs = {"ours": fmu_dir, "noop": noop_fmus(fmu_dir, work / "noop")}
+    archives = {}
+    for fmus, directory in fmu_dirs.items():
+        scenario = load("paper", fmu_dir=directory)
+        archives[fmus] = {"calling thread": str(export_ssp(scenario, work / f"{fmus}.ssp")),
+                          "worker threads": str(export_ssp(scenario, work / f"{fmus}_threads.ssp",
+                                                           worker_threads=None))}
+    config = json.dumps({"fmu_dirs": {k: str(v) for k, v in fmu_dirs.items()}, "archives": archives})
     rows, results = [], {}
     for label, case in CASES:
         out = work / f"{case}.npy"
+        env = dict(os.environ, ANSFTSMC_SHIM_SPIN_US="0") if case.endswith("-nospin") else None
         done = subprocess.run([sys.executable, __file__, "--stop-time", str(args.stop_time), "--worker", case,
-                               str(fmu_dir), str(archives["calling thread"]), str(archives["worker threads"]),
-                               str(args.repeats), str(out)], capture_output=True, text=True)
+                               config, str(args.repeats), str(out)], capture_output=True, text=True, env=env)
         if done.returncode != 0:
             print(f"{label}: failed\n{done.stderr[-2000:]}", file=sys.stderr)
             rows.append((label, None))
@@ -132,9 +174,33 @@ def main():
             continue
         label, case, wall = row
         result = results[case]
-        agreement = max(np.abs(result[name] - reference[name]).max() for name in ANGLES)
+        agreement = ("(no model)" if case.startswith("noop-") else
+                     f"{max(np.abs(result[name] - reference[name]).max() for name in ANGLES):.1e}")
         lines.append(f"| {label} | {wall:.3f} | {wall / n_steps * 1e6:.0f} | {args.stop_time / wall:.1f} |"
-                     f" {wall / base:.2f} | {agreement:.1e} |")
+                     f" {wall / base:.2f} | {agreement} |")
+    walls = {case: t for _, case, t in [r for r in rows if len(r) == 3]}
+    if all(case in walls for case in ("libcosim-ssp", "libcosim-ssp-threads", "noop-libcosim-ssp",
+                                      "noop-libcosim-ssp-threads")):
+        def per_step(case):
+            return walls[case] / n_steps * 1e6
+        ours = per_step("libcosim-ssp-threads") - per_step("libcosim-ssp")
+        engine = per_step("noop-libcosim-ssp-threads") - per_step("noop-libcosim-ssp")
+        lines += ["", f"libcosim's worker threads ({os.cpu_count()} CPUs: libcosim makes CPUs - 1 of them, so one"
+                      f" here, and no other thread takes the GIL) add {ours:.0f} us per step to the paper loop and"
+                      f" {engine:.0f} us per step to C FMUs that do nothing (same model descriptions, no Python): most"
+                      " of it is the engine's own thread pool, a condition-variable wake-up of the other thread per"
+                      " task and per step, each across CPUs.  The rest grows with the FMUs' work (a thread that"
+                      " slept between tasks finds its caches cold; not measured apart).  Worker threads against the"
+                      f" calling thread: {walls['libcosim-ssp-threads'] / walls['libcosim-ssp']:.2f}x for the paper"
+                      f" loop, {walls['noop-libcosim-ssp-threads'] / walls['noop-libcosim-ssp']:.1f}x for the no-op FMUs."]
+        if "libcosim-ssp-threads-pinned" in walls:
+            lines[-1] += (f"  With the process on one CPU: {walls['libcosim-ssp-threads-pinned'] / walls['libcosim-ssp']:.2f}x"
+                          " (the wake-ups stay on one CPU).")
+    if all(case in walls for case in ("ecos-ssp", "ecos-ssp-nospin", "noop-ecos-ssp")):
+        lines += ["", "Ecos steps the FMUs on two threads at once, which take turns at the GIL: with no-op C FMUs"
+                      f" it costs {walls['noop-ecos-ssp'] / n_steps * 1e6:.0f} us per step; the shim's gate (one thread"
+                      " at a time into Python, the others spinning for up to 50 us before they sleep) takes the"
+                      f" paper loop from {walls['ecos-ssp-nospin']:.2f} s (waiters sleep) to {walls['ecos-ssp']:.2f} s."]
     gauss_seidel = results.get("ours-gs")
     if gauss_seidel is not None:
         difference = max(np.abs(gauss_seidel[name] - reference[name]).max() for name in ANGLES)

@@ -220,6 +220,14 @@ def test_fmpy_from_python_threads_matches_the_main_thread(fmu_dir):
 
 # ---- the gate (one thread at a time into Python, shared by every FMU of the process) -------------
 
+def run_script(text, tmp_path, fmu):
+    """Run the Python script ``text`` with argv ``fmu``, the tests' folder (it imports fmi_helpers)."""
+    script = tmp_path / "script.py"
+    script.write_text(text)
+    return subprocess.run([sys.executable, str(script), str(fmu), str(Path(__file__).resolve().parent)],
+                          capture_output=True, text=True, timeout=60)
+
+
 GIL_HOLDER = r'''
 import ctypes, sys, threading
 sys.path.insert(0, sys.argv[2])
@@ -271,10 +279,7 @@ def test_a_caller_holding_the_gil_does_not_deadlock_at_the_gate(fmu_dir, tmp_pat
     # The main thread calls through ctypes.PyDLL (GIL held) while two Python threads call other
     # instances through fmpy (GIL released, so they pass the gate and then wait for the GIL).
     # Were the GIL holder to wait at the gate, it would wait for a thread that waits for its GIL.
-    script = tmp_path / "gil_holder.py"
-    script.write_text(GIL_HOLDER)
-    done = subprocess.run([sys.executable, str(script), str(fmu_dir / "TwoLinkArm.fmu"),
-                           str(Path(__file__).resolve().parent)], capture_output=True, text=True, timeout=60)
+    done = run_script(GIL_HOLDER, tmp_path, fmu_dir / "TwoLinkArm.fmu")
     assert done.returncode == 0 and "same 1" in done.stdout, done.stdout + done.stderr
 
 
@@ -328,8 +333,5 @@ print("child", "hung" if status is None else os.waitstatus_to_exitcode(status))
 
 def test_a_child_forked_during_another_threads_call_can_call_the_fmus(fmu_dir, tmp_path):
     # multiprocessing's fork start method, with a thread of the parent inside an FMU call
-    script = tmp_path / "fork.py"
-    script.write_text(FORK_DURING_A_CALL)
-    done = subprocess.run([sys.executable, str(script), str(fmu_dir / "TwoLinkArm.fmu"),
-                           str(Path(__file__).resolve().parent)], capture_output=True, text=True, timeout=60)
+    done = run_script(FORK_DURING_A_CALL, tmp_path, fmu_dir / "TwoLinkArm.fmu")
     assert done.returncode == 0 and "child 0" in done.stdout, done.stdout + done.stderr

@@ -721,6 +721,7 @@ static Shim *enter(fmi2Component c, const char *function) {
     return s;
 }
 
+/* forward a call with the instance's inner handle (and the arguments after it, if any) */
 #define FORWARD(name, c, ...) \
     do { \
         fmi2Status status_; \
@@ -728,18 +729,7 @@ static Shim *enter(fmi2Component c, const char *function) {
         Shim *s_ = enter(c, #name); \
         if (s_ == NULL) return fmi2Error; \
         gated_ = gate_enter(); \
-        status_ = lib.name(s_->inner, __VA_ARGS__); \
-        gate_leave(gated_); \
-        return finish(s_, status_); \
-    } while (0)
-#define FORWARD0(name, c) \
-    do { \
-        fmi2Status status_; \
-        int gated_; \
-        Shim *s_ = enter(c, #name); \
-        if (s_ == NULL) return fmi2Error; \
-        gated_ = gate_enter(); \
-        status_ = lib.name(s_->inner); \
+        status_ = lib.name(s_->inner, ##__VA_ARGS__); \
         gate_leave(gated_); \
         return finish(s_, status_); \
     } while (0)
@@ -904,10 +894,10 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
     FORWARD(fmi2SetupExperiment, c, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime);
 }
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { FORWARD0(fmi2EnterInitializationMode, c); }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { FORWARD0(fmi2ExitInitializationMode, c); }
-fmi2Status fmi2Terminate(fmi2Component c) { FORWARD0(fmi2Terminate, c); }
-fmi2Status fmi2Reset(fmi2Component c) { FORWARD0(fmi2Reset, c); }
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { FORWARD(fmi2EnterInitializationMode, c); }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) { FORWARD(fmi2ExitInitializationMode, c); }
+fmi2Status fmi2Terminate(fmi2Component c) { FORWARD(fmi2Terminate, c); }
+fmi2Status fmi2Reset(fmi2Component c) { FORWARD(fmi2Reset, c); }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     FORWARD(fmi2GetReal, c, vr, nvr, value);
@@ -965,7 +955,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     FORWARD(fmi2DoStep, c, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint);
 }
-fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD0(fmi2CancelStep, c); }
+fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD(fmi2CancelStep, c); }
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
     FORWARD(fmi2GetStatus, c, s, value);
 }

@@ -8,10 +8,12 @@ robot (a :class:`fmu_plant.robot_arm.rigid_body.RobotModel` dict) into
 0.8), ``mass[i]``, ``armature[i]``, ``damping[i]``, ``friction[i]`` and
 ``gravity``; each sample evaluates ``M0(q)`` and ``C0 q' + G0`` once (composite
 rigid body and recursive Newton-Euler in one kinematics pass) and hands them to
-the law's n-joint form.  Friction parameters are part of the model but not
+the law's n-joint form.  The saturation limits ``tau_max[i]`` (with
+``limit_torque`` on) default to the URDF's effort limits.  Friction parameters are part of the model but not
 compensated by the laws (they are written for ``M q'' + C q' + G = tau``).
 """
 from fmu_common.slave import positive
+from fmu_controller.sampled import DEFAULT_TAU_MAX
 from fmu_plant.robot_arm.fmu import declare_robot_parameters, joint_labels, joint_types_of, read_robot_model
 from fmu_plant.robot_arm.rigid_body import RobotModel, mass_matrix_and_bias
 
@@ -42,6 +44,19 @@ class RobotController:
                     variability="discrete")
         self.output("S", zeros, joint_types_of(self.base, 0),
                     [f"Sliding variable of {x} at the last sample" for x in labels], variability="discrete")
+
+    def declare_torque_limits(self):
+        labels = joint_labels(self.base)
+        efforts = [limits["effort"] if limits and (limits["effort"] or 0.0) > 0.0 else None
+                   for limits in self.base.limits]
+        self.parameter("tau_max", [DEFAULT_TAU_MAX if e is None else e for e in efforts],
+                       joint_types_of(self.base, 3),
+                       [f"Torque or force limit of {x} when limit_torque is on"
+                        + (" (no effort limit in the URDF)" if e is None else " (the URDF's effort limit)")
+                        for x, e in zip(labels, efforts)], valid=positive())
+
+    def read_torque_limits(self):
+        return self.vector("tau_max")
 
     def declare_nominal_model(self):
         self.parameter("mass_scale", 1.0, "Gain", "Factor on every link mass (and inertia) of the nominal model;"

@@ -13,6 +13,9 @@ from fmu_plant.two_link_arm.parameters import declare_arm_parameters, read_arm_c
 
 
 INPUTS = ("q_ref", "dq_ref", "ddq_ref", "q", "dq")
+#: saturation limit [N m or N] where nothing better is known (the two-link arm; a URDF joint without
+#: an effort limit)
+DEFAULT_TAU_MAX = 1000.0
 
 
 class SampledController(FmuSlave):
@@ -34,8 +37,7 @@ class SampledController(FmuSlave):
         self.declare_nominal_model()
         self.boolean_parameter("limit_torque", False,
                                "Saturate each torque at +-tau_max (off by default, as in the paper)")
-        self.parameter("tau_max", 1000.0, "Torque", "Torque limit of each joint when limit_torque is on",
-                       valid=positive())
+        self.declare_torque_limits()
         # The initial outputs are the law evaluated on the inputs present in initialisation:
         # tau on every input, S_i on joint i's errors only.
         self.set_initial_dependencies("tau", INPUTS + tuple(self.torque_parameters) + tuple(self.nominal_parameters)
@@ -54,6 +56,15 @@ class SampledController(FmuSlave):
                     "Commanded torque on joint {i}, held over the communication step", variability="discrete")
         self.output("S", [0.0, 0.0], "Angle", "Sliding variable S_{i} at the last sample", variability="discrete")
 
+    def declare_torque_limits(self):
+        """Declare ``tau_max``, the saturation limit (one for both joints of the two-link arm)."""
+        self.parameter("tau_max", DEFAULT_TAU_MAX, "Torque", "Torque limit of each joint when limit_torque is on",
+                       valid=positive())
+
+    def read_torque_limits(self):
+        """The saturation limit of each joint."""
+        return [self.value("tau_max")] * self.n_joints
+
     def declare_nominal_model(self):
         """Declare the parameters of the nominal model M0, C0, G0 (the two-link arm's)."""
         declare_arm_parameters(self, NOMINAL_ARM, "nominal model M0, C0, G0 of the controller")
@@ -68,7 +79,7 @@ class SampledController(FmuSlave):
 
     def read_parameters(self):
         self.nominal = self.read_nominal_model()
-        self.tau_limit = self.value("tau_max") if self.value("limit_torque") else None
+        self.tau_limit = self.read_torque_limits() if self.value("limit_torque") else None
         self.read_law_parameters()
 
     def read_law_parameters(self):
@@ -87,7 +98,7 @@ class SampledController(FmuSlave):
                                  self.vector("dq_ref"), self.vector("ddq_ref"))
         saturated = False
         if self.tau_limit is not None:
-            limited = [min(max(x, -self.tau_limit), self.tau_limit) for x in tau]
+            limited = [min(max(x, -limit), limit) for x, limit in zip(tau, self.tau_limit)]
             saturated = limited != tau
             tau = limited
         self.set_vector("tau", tau)

@@ -63,9 +63,10 @@ def nominal_terms(model, data, q, dq):
 def initial_torque(path, parameters, inputs, n):
     """tau of a controller FMU after initialisation: the law evaluated once on ``inputs``."""
     fmu = Instance(path)
-    reals = {k: v for k, v in parameters.items() if not isinstance(v, int) or isinstance(v, bool)}
-    assert fmu.initialize(reals={**reals, **inputs}, integers={k: v for k, v in parameters.items()
-                                                                if isinstance(v, int)}) == OK, fmu.errors()
+    booleans = {k: v for k, v in parameters.items() if isinstance(v, bool)}
+    integers = {k: v for k, v in parameters.items() if isinstance(v, int) and k not in booleans}
+    reals = {k: v for k, v in parameters.items() if k not in booleans and k not in integers}
+    assert fmu.initialize(reals={**reals, **inputs}, integers=integers, booleans=booleans) == OK, fmu.errors()
     status, tau = fmu.get_real([f"tau[{i}]" for i in range(1, n + 1)])
     fmu.free()
     assert status == OK
@@ -134,6 +135,34 @@ def test_robot_controllers_start_at_zero_inputs_and_the_urdfs_masses(robot_dir, 
     assert np.max(np.abs(expected)) > 10.0   # the shoulder and elbow hold the arm out horizontally
     tau = initial_torque(path, {}, {}, 6)
     np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
+
+
+def urdf_efforts(urdf):
+    """The effort limit of each moving joint of ``urdf``, in file order (read with ElementTree)."""
+    import xml.etree.ElementTree as ET
+
+    return [float(j.find("limit").get("effort")) for j in ET.parse(urdf).getroot().iter("joint")
+            if j.get("type") != "fixed"]
+
+
+@pytest.mark.parametrize("controller", ["ANSFTSMC", "NSTSMC", "NSFTSMC"])
+def test_robot_controllers_saturate_each_joint_at_its_own_limit(robot_dir, controller):
+    # tau_max[i] defaults to the URDF's effort limit of joint i; with limit_torque on, each torque is
+    # the unlimited law's clipped at its own joint's limit (distinct limits: a joint mix-up shows).
+    path = robot_dir / f"UR5_{controller}.fmu"
+    limits = {v.name: float(v.start) for v in read_model_description(str(path)).modelVariables
+              if v.name.startswith("tau_max[")}
+    assert [limits[f"tau_max[{i}]"] for i in range(1, 7)] == urdf_efforts(UR5_URDF) == [150.0] * 3 + [28.0] * 3
+    inputs = {f"{name}[{i}]": value for i in range(1, 7) for name, value in (
+        ("q", 0.1 * i), ("q_ref", 0.3 - 0.05 * i), ("dq", 0.2 - 0.07 * i), ("dq_ref", 0.05 * i))}
+    free = initial_torque(path, {}, inputs, 6)
+    chosen = np.array([abs(free[0]) * 1.5, abs(free[1]) * 0.5, abs(free[2]) * 0.25, abs(free[3]) * 2.0,
+                       abs(free[4]) * 0.75, abs(free[5]) * 0.1])
+    assert np.all(chosen > 0.0)
+    limited = initial_torque(path, {"limit_torque": True, **{f"tau_max[{i + 1}]": x for i, x in enumerate(chosen)}},
+                             inputs, 6)
+    np.testing.assert_array_equal(limited, np.clip(free, -chosen, chosen))
+    assert np.sum(limited != free) == 4   # four joints limited, two not
 
 
 def test_robot_arm_fmu_acceleration_equals_pinocchio_aba(robot_dir):

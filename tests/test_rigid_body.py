@@ -590,6 +590,34 @@ def test_friction_torque_opposes_motion():
     assert rb.friction_torque(model, [0.0] * 5) == [0.0] * 5
 
 
+TWO_ARMS = ROOT / "tests" / "robots" / "two_arms.urdf"
+
+
+@pytest.mark.parametrize("name", ROBOTS + ["two_arms"])
+def test_base_subtree_roots_are_pinocchios_first_support_joints(name):
+    # The robot arm FMU declares ddq[i] on the knowns of joint i's subtree off the base only; the
+    # reference is pinocchio's support chain (universe, the joint off the base, ..., the joint), and
+    # the maths it stands for: M(q) is zero between joints of different subtrees.  Catches a joint
+    # whose parent is joint 0 taken for one off the base (parent <= 0), or a wrong root.
+    if name == "two_arms":
+        text = TWO_ARMS.read_text()
+        model = load_urdf(TWO_ARMS)
+    else:
+        text, model = robot(name)
+    ref = Pinocchio(text, model)
+    ours = {name: index for index, name in enumerate(model.joint_names)}
+    expected = [ours[ref.model.names[ref.model.supports[ref.model.getJointId(joint)][1]]]
+                for joint in model.joint_names]
+    roots = rb.base_subtree_roots(model.parents)
+    assert roots == expected
+    rng = np.random.default_rng(len(name))
+    m = ref.mass_matrix(rng.uniform(-2.0, 2.0, model.n))
+    for i in range(model.n):
+        for j in range(model.n):
+            if roots[i] != roots[j]:
+                assert m[i, j] == 0.0, (i, j)
+
+
 def test_runtime_modules_use_the_standard_library_only():
     code = ("import sys\nimport fmu_plant.robot_arm.rigid_body, fmu_plant.robot_arm.urdf, fmu_common.linalg\n"
             f"m = fmu_plant.robot_arm.urdf.load_urdf({str(UR5)!r})\n"

@@ -1,5 +1,7 @@
 """FMUs for any robot from its URDF (issue 12): the general path against the dedicated two-link one, the
 controllers' torque against numpy + pinocchio, the trajectory against finite differences, build errors."""
+import ctypes
+import re
 import subprocess
 import sys
 
@@ -351,6 +353,68 @@ def test_nominal_model_from_a_second_urdf(robot_dir, tmp_path):
     with pytest.raises(RobotBuildError, match="are not those of"):
         build_robot(PAPER_URDF, tmp_path / "other", nominal_urdf=UR5_URDF, log=lambda *_: None)
     assert not (tmp_path / "other").exists()
+
+
+ROBOT_FMUS = ("Arm", "Trajectory", "ANSFTSMC", "NSTSMC", "NSFTSMC")
+
+
+def test_robot_fmus_describe_the_robot_they_were_built_for(robot_dir):
+    # The model description's description (what `ansftsmc info` prints first) of each of the five FMUs
+    # names the URDF's robot and its joint count (pinocchio's model name and nv), and the controllers'
+    # texts, made from the two-link ones without "for a two-link arm", keep no empty clause (bugs
+    # caught: the arm's and the trajectory's description left out, i.e. empty; ANSFTSMC's read
+    # "(23),; sampled")
+    reference = pin.buildModelFromUrdf(str(UR5_URDF))
+    for fmu in ROBOT_FMUS:
+        description = read_model_description(str(robot_dir / f"UR5_{fmu}.fmu")).description or ""
+        assert f"robot arm {reference.name} ({reference.nv} joints)" in description.lower(), (fmu, description)
+        assert "two-link" not in description and not re.search(r"[,;:]\s*[,;:]", description), (fmu, description)
+
+
+@pytest.mark.parametrize("fmu", ROBOT_FMUS)
+def test_robot_fmu_state_before_initialisation(robot_dir, fmu):
+    # test_fmi_quality's rule for the robot FMUs: FMI 2.0 allows fmi2GetFMUstate/fmi2SetFMUstate in
+    # the instantiated state, so the internal state a model lists exists from instantiation on, and
+    # restoring it leaves a normal run (bug caught: the arm's state first set in initialisation)
+    names = None
+    runs = []
+    for restore in (True, False):
+        instance = Instance(robot_dir / f"UR5_{fmu}.fmu")
+        if restore:
+            state = ctypes.c_void_p()
+            assert instance.status("fmi2GetFMUstate", ctypes.byref(state)) == OK
+            assert instance.status("fmi2SetFMUstate", state) == OK
+        assert instance.initialize() == OK and instance.do_step(0.0, 1e-3) == OK, instance.errors()
+        names = names or [v for v in instance.vr if v.startswith(("q[", "tau[", "q_ref["))]
+        runs.append(instance.get_real(names))
+        instance.free()
+    assert names and runs[0] == runs[1] and runs[0][0] == OK
+
+
+def test_robot_arms_default_substep_is_the_two_link_arms(robot_dir):
+    # README "Your own robot": the variables are the two-link FMUs', whose max_internal_step is 0.5 ms
+    # by default; with the default a step of 10 ms is 20 RK4 sub-steps on pinocchio's aba (bug caught:
+    # another default, e.g. one sub-step per step)
+    defaults = {}
+    for name in ("TwoLinkArm", "UR5_Arm"):
+        variables = {v.name: v for v in read_model_description(str(robot_dir / f"{name}.fmu")).modelVariables}
+        defaults[name] = float(variables["max_internal_step"].start)
+    assert defaults["UR5_Arm"] == defaults["TwoLinkArm"] == 5e-4
+    rng = np.random.default_rng(9)
+    q, dq, tau = rng.uniform(-1, 1, 6), rng.uniform(-2, 2, 6), rng.uniform(-20, 20, 6)
+    model, data = pinocchio_model(UR5_URDF, 1.0, [0.0] * 6, [0, 0, -9.81])
+
+    def f(x):
+        return np.concatenate([x[6:], pin.aba(model, data, x[:6], x[6:], tau)])
+
+    values = {f"{name}[{i + 1}]": x for name, v in (("q_start", q), ("dq_start", dq), ("tau", tau))
+              for i, x in enumerate(v)}
+    got = np.concatenate(arm_state(robot_dir, "UR5_Arm", values, 6, 0.01))
+    x0 = np.concatenate([q, dq])
+    expected = rk4(f, x0, 0.01, 20)
+    assert np.max(np.abs(got - expected)) <= 1e-11 * np.max(np.abs(expected))
+    for other in (1, 10, 40):      # one sub-step per step, twice or half as long as the default
+        assert np.max(np.abs(rk4(f, x0, 0.01, other) - expected)) > 1e-11 * np.max(np.abs(expected)), other
 
 
 def test_the_robot_arms_substep_limit_is_inclusive(robot_dir):

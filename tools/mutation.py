@@ -455,6 +455,9 @@ def _prepare_fmus(tree, cache):
     build.build_all(cache, force=True, log=lambda *_: None)
     robots.build_robot(robots.ROBOT_DIR / "paper_two_link.urdf", cache, name="Paper", log=lambda *_: None)
     robots.build_robot(robots.ROBOT_DIR / "ur5.urdf", cache, name="UR5", log=lambda *_: None)
+    # the test robots of tests/test_model_structure.py (same names as its ROBOTS)
+    robots.build_robot(tree / "tests" / "robots" / "two_arms.urdf", cache, name="TwoArms", log=lambda *_: None)
+    robots.build_robot(tree / "tests" / "robots" / "spatial_branch.urdf", cache, name="Branch", log=lambda *_: None)
     return 0
 
 
@@ -548,11 +551,14 @@ def run_group(group, files=None, jobs=1, limit=None, keys=None, resume=True):
         baseline[key] = elapsed
         print(f"baseline {path}: {elapsed:.1f} s ({' '.join(tests)})", flush=True)
 
-    pending = []
+    pending, queued = [], set()
     for path, functions, tests in targets:
         for mutant in target_mutants(path, functions):
             if keys is not None and mutant.key not in keys:
                 continue
+            if mutant.key in queued:
+                continue   # selected by two targets of the file (a sample and a set of functions)
+            queued.add(mutant.key)
             if resume and mutant.key in done and done[mutant.key]["status"] != "invalid":
                 continue
             pending.append((mutant, tests))
@@ -705,10 +711,10 @@ def main(argv=None):
     config = load_config()
     if args.command == "list":
         for group in args.groups or list(config["groups"]):
-            total = 0
+            distinct = set()
             for path, selection, tests in group_targets(config, group):
                 mutants = target_mutants(path, selection)
-                total += len(mutants)
+                distinct.update(m.key for m in mutants)
                 counts = {}
                 for m in mutants:
                     counts[m.operator] = counts.get(m.operator, 0) + 1
@@ -717,7 +723,7 @@ def main(argv=None):
                 if args.print:
                     for m in mutants:
                         print("    " + m.describe())
-            print(f"{group:10s} {'total':45s} {total:5d}")
+            print(f"{group:10s} {'total':45s} {len(distinct):5d}  (distinct: a mutant selected by two targets counts once)")
     elif args.command == "run":
         keys = set(args.key) if args.key else None
         if args.rerun_survivors:

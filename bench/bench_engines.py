@@ -187,10 +187,10 @@ def main():
         engine = per_step("noop-libcosim-ssp-threads") - per_step("noop-libcosim-ssp")
         lines += ["", f"libcosim's worker threads ({os.cpu_count()} CPUs: libcosim makes CPUs - 1 of them, so one"
                       f" here, and no other thread takes the GIL) add {ours:.0f} us per step to the paper loop and"
-                      f" {engine:.0f} us per step to C FMUs that do nothing (same model descriptions, no Python): most"
-                      " of it is the engine's own thread pool, a condition-variable wake-up of the other thread per"
-                      " task and per step, each across CPUs.  The rest grows with the FMUs' work (a thread that"
-                      " slept between tasks finds its caches cold; not measured apart).  Worker threads against the"
+                      f" {engine:.0f} us per step to C FMUs that do nothing (same model descriptions, no Python): that"
+                      " much is the engine's own thread pool with any FMU, a condition-variable wake-up of the other"
+                      " thread per task and per step, each across CPUs.  The rest grows with the FMUs' work (a"
+                      " thread that slept between tasks finds its caches cold; not measured apart).  Worker threads against the"
                       f" calling thread: {walls['libcosim-ssp-threads'] / walls['libcosim-ssp']:.2f}x for the paper"
                       f" loop, {walls['noop-libcosim-ssp-threads'] / walls['noop-libcosim-ssp']:.1f}x for the no-op FMUs."]
         if "libcosim-ssp-threads-pinned" in walls:

@@ -4,6 +4,7 @@ import ctypes
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -18,6 +19,7 @@ from fmi_helpers import ERROR, OK, Instance
 
 PAPER_URDF = ROBOT_DIR / "paper_two_link.urdf"
 UR5_URDF = ROBOT_DIR / "ur5.urdf"
+BRANCH_URDF = Path(__file__).resolve().parent / "robots" / "spatial_branch.urdf"
 # the paper's arm as a URDF needs the plane's gravity and the armatures J1, J2 of eq. (40)
 PAPER_ARM = {"gravity[1]": 0.0, "gravity[2]": -9.8, "gravity[3]": 0.0, "armature[1]": 5.0, "armature[2]": 5.0}
 
@@ -140,11 +142,27 @@ def test_robot_controllers_start_at_zero_inputs_and_the_urdfs_masses(robot_dir, 
 
 
 def urdf_efforts(urdf):
-    """The effort limit of each moving joint of ``urdf``, in file order (read with ElementTree)."""
+    """{joint name: its effort limit, or None} of the moving joints of ``urdf`` (read with ElementTree)."""
     import xml.etree.ElementTree as ET
 
-    return [float(j.find("limit").get("effort")) for j in ET.parse(urdf).getroot().iter("joint")
-            if j.get("type") != "fixed"]
+    return {j.get("name"): None if j.find("limit") is None else float(j.find("limit").get("effort"))
+            for j in ET.parse(urdf).getroot().iter("joint") if j.get("type") != "fixed"}
+
+
+@pytest.mark.parametrize("robot, urdf", [("UR5", UR5_URDF), ("Branch", BRANCH_URDF)])
+def test_robot_controllers_default_limits_are_the_urdfs_effort_limits(robot_dir, robot, urdf):
+    # each tau_max[i] is joint i's effort limit (its description names the joint: the order is the
+    # tree's, not the file's), or 1000 where the URDF gives none (the branching arm's continuous joint)
+    build_robot(urdf, robot_dir, name=robot, log=lambda *_: None)
+    efforts = urdf_efforts(urdf)
+    assert None in efforts.values() or robot == "UR5"
+    for v in read_model_description(str(robot_dir / f"{robot}_NSTSMC.fmu")).modelVariables:
+        if v.name.startswith("tau_max["):
+            joint = v.description.split("(")[1].split(",")[0]
+            expected = efforts[joint]
+            assert float(v.start) == (1000.0 if expected is None else expected), (v.name, v.description)
+            assert v.description.endswith("(no effort limit in the URDF)" if expected is None
+                                          else "(the URDF's effort limit)"), v.description
 
 
 @pytest.mark.parametrize("controller", ["ANSFTSMC", "NSTSMC", "NSFTSMC"])
@@ -154,7 +172,7 @@ def test_robot_controllers_saturate_each_joint_at_its_own_limit(robot_dir, contr
     path = robot_dir / f"UR5_{controller}.fmu"
     limits = {v.name: float(v.start) for v in read_model_description(str(path)).modelVariables
               if v.name.startswith("tau_max[")}
-    assert [limits[f"tau_max[{i}]"] for i in range(1, 7)] == urdf_efforts(UR5_URDF) == [150.0] * 3 + [28.0] * 3
+    assert [limits[f"tau_max[{i}]"] for i in range(1, 7)] == list(urdf_efforts(UR5_URDF).values()) == [150.0] * 3 + [28.0] * 3
     inputs = {f"{name}[{i}]": value for i in range(1, 7) for name, value in (
         ("q", 0.1 * i), ("q_ref", 0.3 - 0.05 * i), ("dq", 0.2 - 0.07 * i), ("dq_ref", 0.05 * i))}
     free = initial_torque(path, {}, inputs, 6)
@@ -271,7 +289,7 @@ def test_robot_fmus_name_their_urdf_joints_and_declare_units_per_joint_type(robo
     joints = list(pin.buildModelFromUrdf(str(UR5_URDF)).names)[1:]
     units = {"q": "rad", "q_start": "rad", "q_ref": "rad", "q_goal": "rad", "amplitude": "rad",
              "dq": "rad/s", "dq_start": "rad/s", "dq_ref": "rad/s", "ddq": "rad/s2", "ddq_ref": "rad/s2",
-             "tau": "N.m", "tau_ext": "N.m", "friction": "N.m"}
+             "tau": "N.m", "tau_ext": "N.m", "friction": "N.m", "tau_max": "N.m"}
     seen = set()
     for fmu in ("Arm", "Trajectory", "ANSFTSMC", "NSTSMC", "NSFTSMC"):
         md = read_model_description(str(robot_dir / f"UR5_{fmu}.fmu"))

@@ -1,6 +1,10 @@
 """Bad input gets fmi2Error (or a warning) and a logged message naming the value and the range."""
 import ctypes
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
@@ -65,6 +69,29 @@ def test_outside_recommended_range_warns_and_runs(fmu_dir, name, value, expected
     assert [text for level, text in instance.messages if level == "Warning"] == [expected]
     assert instance.do_step(0.0, 1e-3) == OK
     instance.free()
+
+
+WARNINGS_AS_OK = """
+import sys
+sys.path.insert(0, sys.argv[2])
+from fmi_helpers import Instance
+instance = Instance(sys.argv[1])
+print("status", instance.initialize({"k1": 6.0}), instance.do_step(0.0, 1e-3))
+print("warnings", [text for level, text in instance.messages if level == "Warning"])
+"""
+
+
+@pytest.mark.parametrize("setting, status", [("1", OK), ("0", WARNING), ("", WARNING)])
+def test_warnings_as_ok_for_hosts_that_stop_on_a_warning(fmu_dir, tmp_path, setting, status):
+    # ANSFTSMC_WARNINGS_AS_OK=1 (read by the shim when it loads): a parameter outside its recommended
+    # range returns fmi2OK (OMSimulator stops on anything else), and the warning is still logged
+    script = tmp_path / "warnings.py"
+    script.write_text(WARNINGS_AS_OK)
+    done = subprocess.run([sys.executable, str(script), str(fmu_dir / "ANSFTSMC.fmu"), str(Path(__file__).parent)],
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "ANSFTSMC_WARNINGS_AS_OK": setting})
+    assert f"status {status} {OK}" in done.stdout, done.stdout + done.stderr
+    assert "parameter k1 = 6.0 is outside the recommended range [0.5, 5.0]; running anyway" in done.stdout
 
 
 @pytest.mark.parametrize("fmu, name", [("ANSFTSMC", "q[1]"), ("ANSFTSMC", "ddq_ref[2]"),

@@ -15,7 +15,9 @@
  *   3. turns fmi2Fatal into fmi2Error when the model logged the error itself
  *      (category logStatusError: an expected, reported failure of this
  *      instance), drops pythonfmu's duplicate "Fatal py exception" report, and
- *      returns at least fmi2Warning when the model logged a warning;
+ *      returns at least fmi2Warning when the model logged a warning (unless
+ *      ANSFTSMC_WARNINGS_AS_OK=1: then fmi2OK, the message still logged as a
+ *      warning, for hosts such as OMSimulator that stop on any status but fmi2OK);
  *   4. always forwards warnings and errors to the host logger, and other
  *      messages only when the host enabled debug logging;
  *   5. keeps freed instances in a pool, reset, and hands them out again on the
@@ -153,6 +155,7 @@ static pthread_once_t load_once = PTHREAD_ONCE_INIT;
 static pthread_mutex_t pool_lock = PTHREAD_MUTEX_INITIALIZER; /* the pool and the handle table */
 static struct Shim *pool = NULL;
 static int unloaded = 0;      /* set by unload(): every call is refused from then on */
+static int warnings_as_ok = 0; /* ANSFTSMC_WARNINGS_AS_OK=1: a logged warning does not make fmi2Warning */
 
 /*
  * pythonfmu 0.7 keeps its Python state (a PyState) in a global std::shared_ptr, `pyState`, and
@@ -560,6 +563,7 @@ static void load(void) {
         return;
     }
     __atomic_store_n(&python_seen, py.IsInitialized(), __ATOMIC_RELAXED);
+    warnings_as_ok = getenv("ANSFTSMC_WARNINGS_AS_OK") != NULL && strcmp(getenv("ANSFTSMC_WARNINGS_AS_OK"), "1") == 0;
     thread_state_key_made = pthread_key_create(&thread_state_key, thread_exits) == 0;
     if (!dladdr((void *)&load, &info) || info.dli_fname == NULL) {
         snprintf(lib.error, sizeof lib.error, "cannot locate the FMU binary directory");
@@ -686,7 +690,7 @@ static void begin(Shim *s) {
 
 static fmi2Status finish(Shim *s, fmi2Status status) {
     if (status == fmi2Fatal && s->error_logged) status = fmi2Error;
-    if (s->worst_logged == fmi2Warning && status == fmi2OK) status = fmi2Warning;
+    if (s->worst_logged == fmi2Warning && status == fmi2OK && !warnings_as_ok) status = fmi2Warning;
     if (s->worst_logged == fmi2Error && status < fmi2Error) status = fmi2Error;
     s->error_logged = 0;
     s->worst_logged = fmi2OK;

@@ -7,7 +7,8 @@ A C host has no Python thread state on any of its threads (pythonfmu initialises
 thread of its own), so before the shim kept one per host thread, pythonfmu's
 PyGILState_Ensure/Release created and destroyed one on every FMI call, main thread or not.
 ``bench/paper_loop.c`` runs the loop (3 FMUs, 10 s at 1 ms, cosim's Gauss-Seidel order) on
-the host's main thread or on a pthread; it runs against the FMUs as built, and against copies
+the host's main thread or on a pthread, or two loops at once on two pthreads (the shim's gate
+lets one thread at a time into Python: with and without its spinning); it runs against the FMUs as built, and against copies
 whose shim is compiled with ``-DSHIM_NO_THREAD_STATE_CACHE`` (the behaviour before).  For
 reference, the same loop in cosim's Python master (fmpy, Python's main thread).  With
 ``--libcosim`` (needs ``pip install libcosimpy``), also libcosim's fixed-step master, which
@@ -72,9 +73,12 @@ def unpack(fmu_dir, target, shim_flags=None):
     return dirs
 
 
-def c_loop(program, where, dirs):
-    """Wall time [s] of one run of the C loop, and the arm's final q."""
-    environment = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
+def c_loop(program, where, dirs, spin_us=None):
+    """Wall time [s] of one run of the C loop, and the arm's final q (``spin_us``: the shim's
+    ANSFTSMC_SHIM_SPIN_US)."""
+    environment = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "ANSFTSMC_SHIM_SPIN_US")}
+    if spin_us is not None:
+        environment["ANSFTSMC_SHIM_SPIN_US"] = str(spin_us)
     done = subprocess.run([str(program), where, *dirs], capture_output=True, text=True, env=environment,
                           timeout=600)
     assert done.returncode == 0, done.stderr
@@ -144,7 +148,9 @@ def main():
         old = unpack(fmu_dir, temp / "old", shim_flags=["-DSHIM_NO_THREAD_STATE_CACHE"])
         kept, per_call = "kept thread state (this shim)", "thread state per call (before)"
         runs = {(label, where): (lambda dirs=dirs, where=where: c_loop(program, where, dirs))
-                for label, dirs in ((kept, new), (per_call, old)) for where in ("main", "thread")}
+                for label, dirs in ((kept, new), (per_call, old)) for where in ("main", "thread", "two")}
+        sleeping = "this shim, its gate not spinning (ANSFTSMC_SHIM_SPIN_US=0)"
+        runs[sleeping, "two"] = lambda: c_loop(program, "two", new, spin_us=0)
         if options.libcosim:
             try:
                 import libcosimpy  # noqa: F401
@@ -168,9 +174,10 @@ def main():
           f" best of {options.repeats} interleaved runs; paper loop, 3 FMUs, 10 s at 1 ms = 10,000 macro steps\n")
     print("| host | thread | wall time [s] | per macro step [us] | q[1](10 s) |")
     print("|---|---|---|---|---|")
+    threads = {"main": "main", "thread": "other pthread", "two": "two loops at once, two pthreads"}
     for (label, where), (seconds, q) in figures.items():
-        print(f"| C, {label} | {'main' if where == 'main' else 'other pthread'} | {seconds:.3f} |"
-              f" {seconds / 1e4 * 1e6:.1f} | {q[0]:.12f} |")
+        steps = 2e4 if where == "two" else 1e4
+        print(f"| C, {label} | {threads[where]} | {seconds:.3f} | {seconds / steps * 1e6:.1f} | {q[0]:.12f} |")
     print(f"| Python master (fmpy), for reference | Python main | {python_seconds:.3f} |"
           f" {python_seconds / 1e4 * 1e6:.1f} | {python_q[0]:.12f} |")
     for label, seconds in libcosim.items():
@@ -182,6 +189,10 @@ def main():
               f" {figures[per_call, where][0] / figures[kept, where][0]:.2f}")
     print(f"other pthread / main thread (this shim): {figures[kept, 'thread'][0] / figures[kept, 'main'][0]:.2f}")
     print(f"C host (this shim, main thread) / Python master: {figures[kept, 'main'][0] / python_seconds:.2f}")
+    for label in (kept, sleeping, per_call):
+        print(f"two loops at once / twice one loop on a pthread, {label}:"
+              f" {figures[label, 'two'][0] / (2 * figures[kept, 'thread'][0]):.2f}"
+              " (the GIL lets one run at a time: 1 is the best there is)")
     if libcosim:
         print(f"libcosim: before / now = {libcosim[per_call] / libcosim[kept]:.2f}")
     same = {q for _, q in figures.values()} | {python_q}

@@ -3,9 +3,11 @@
  * for bench/bench_threads.py: the same calls, in the same order, as cosim's Gauss-Seidel master
  * (order controller, plant, reference; each component gets its inputs right before its step).
  *
- * usage: paper_loop main|thread CTRL_DIR CTRL_GUID ARM_DIR ARM_GUID REF_DIR REF_GUID [STEPS]
- * "thread" runs the whole loop on a pthread other than the main thread.  Prints the wall time
- * of the loop (instantiation to free, seconds) and the arm's q[1], q[2] at the end.
+ * usage: paper_loop main|thread|two CTRL_DIR CTRL_GUID ARM_DIR ARM_GUID REF_DIR REF_GUID [STEPS]
+ * "thread" runs the whole loop on a pthread other than the main thread, "two" runs two loops
+ * (instances of their own) at once on two pthreads.  Prints the wall time of the loop
+ * (instantiation to free, seconds; "two": of both, from the start of the first to the end of the
+ * last) and the arm's q[1], q[2] at the end (of the first loop).
  * Value references: those of the project's model descriptions (bench_threads.py checks them).
  */
 #define _GNU_SOURCE
@@ -33,8 +35,12 @@ typedef struct {
 
 static char **args;
 static long steps = 10000;
-static double elapsed, q_end[2];
 static int failed = 0;
+
+typedef struct {
+    struct timespec start, end;
+    double q_end[2];
+} Run;
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                    fmi2String message, ...) {
@@ -90,12 +96,11 @@ static const fmi2ValueReference ref_out[6] = {0, 2, 4, 1, 3, 5}, ctrl_ref_in[6] 
 static const fmi2ValueReference arm_out[4] = {4, 6, 5, 7}, ctrl_q_in[4] = {6, 8, 7, 9};
 static const fmi2ValueReference ctrl_tau[2] = {10, 11}, arm_tau[2] = {0, 1}, arm_q[2] = {4, 5};
 
-static void loop(void) {
+static void loop(Run *run) {
     Fmu ctrl, arm, ref;
-    struct timespec start, end;
     const double h = 1e-3;
     long k;
-    clock_gettime(CLOCK_MONOTONIC, &start);
+    clock_gettime(CLOCK_MONOTONIC, &run->start);
     if (!open_fmu(&ctrl, args[2], "ANSFTSMC", args[3], "controller") ||
         !open_fmu(&arm, args[4], "TwoLinkArm", args[5], "plant") ||
         !open_fmu(&ref, args[6], "PaperTrajectory", args[7], "reference")) {
@@ -123,37 +128,48 @@ static void loop(void) {
         CHECK(arm.step(arm.c, t, h, fmi2True));
         CHECK(ref.step(ref.c, t, h, fmi2True));
     }
-    CHECK(arm.get(arm.c, arm_q, 2, q_end));
+    CHECK(arm.get(arm.c, arm_q, 2, run->q_end));
     for (k = 0; k < 3; k++) {
         CHECK(order[k]->terminate(order[k]->c));
         order[k]->free_instance(order[k]->c);
     }
-    clock_gettime(CLOCK_MONOTONIC, &end);
-    elapsed = (double)(end.tv_sec - start.tv_sec) + 1e-9 * (double)(end.tv_nsec - start.tv_nsec);
+    clock_gettime(CLOCK_MONOTONIC, &run->end);
 }
 
-static void *on_thread(void *unused) {
-    (void)unused;
-    loop();
+static void *on_thread(void *run) {
+    loop((Run *)run);
     return NULL;
 }
 
+static double seconds(struct timespec from, struct timespec to) {
+    return (double)(to.tv_sec - from.tv_sec) + 1e-9 * (double)(to.tv_nsec - from.tv_nsec);
+}
+
 int main(int argc, char **argv) {
-    pthread_t thread;
-    if (argc < 8 || (strcmp(argv[1], "main") != 0 && strcmp(argv[1], "thread") != 0)) {
-        fprintf(stderr, "usage: %s main|thread CTRL_DIR CTRL_GUID ARM_DIR ARM_GUID REF_DIR REF_GUID [STEPS]\n",
+    pthread_t thread[2];
+    Run runs[2];
+    int k, n = 1;
+    if (argc < 8 || (strcmp(argv[1], "main") != 0 && strcmp(argv[1], "thread") != 0 &&
+                     strcmp(argv[1], "two") != 0)) {
+        fprintf(stderr, "usage: %s main|thread|two CTRL_DIR CTRL_GUID ARM_DIR ARM_GUID REF_DIR REF_GUID [STEPS]\n",
                 argv[0]);
         return 2;
     }
     args = argv;
     if (argc > 8) steps = atol(argv[8]);
-    if (strcmp(argv[1], "thread") == 0) {
-        if (pthread_create(&thread, NULL, on_thread, NULL) != 0) return 2;
-        pthread_join(thread, NULL);
+    if (strcmp(argv[1], "main") == 0) {
+        loop(&runs[0]);
     } else {
-        loop();
+        n = strcmp(argv[1], "two") == 0 ? 2 : 1;
+        for (k = 0; k < n; k++)
+            if (pthread_create(&thread[k], NULL, on_thread, &runs[k]) != 0) return 2;
+        for (k = 0; k < n; k++) pthread_join(thread[k], NULL);
     }
     if (failed) return 3;
-    printf("%.6f %.17g %.17g\n", elapsed, q_end[0], q_end[1]);
+    if (n == 2) { /* the two loops' span */
+        if (seconds(runs[1].start, runs[0].start) > 0) runs[0].start = runs[1].start;
+        if (seconds(runs[0].end, runs[1].end) > 0) runs[0].end = runs[1].end;
+    }
+    printf("%.6f %.17g %.17g\n", seconds(runs[0].start, runs[0].end), runs[0].q_end[0], runs[0].q_end[1]);
     return 0;
 }

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import sysconfig
 import threading
+import urllib.parse
 from pathlib import Path
 
 import fmpy
@@ -171,6 +172,61 @@ def test_handle_of_another_fmu_is_refused(host, fmus):
     done.assert_finished()
     assert (done["foreign-step"], done["foreign-get"], done["foreign-terminate"]) == (ERROR, ERROR, ERROR)
     assert (done["ref-step"], done["arm-step"]) == (OK, OK)  # both instances unharmed
+
+
+# ---- fmi2Instantiate's arguments (pythonfmu crashes on a NULL or an unreadable resource location) ----
+
+@pytest.fixture(scope="module")
+def awkward_arm(fmu_dir, tmp_path_factory):
+    """TwoLinkArm unzipped below a folder whose name needs percent-encoding: space, '#', 'é', '%'."""
+    md = read_model_description(str(fmu_dir / "TwoLinkArm.fmu"))
+    directory = extract(str(fmu_dir / "TwoLinkArm.fmu"),
+                        unzipdir=str(tmp_path_factory.mktemp("uri") / "a b#1 é 100%" / "arm"))
+    return Path(directory), md.guid
+
+
+def instantiate(host, arm, uri, name="arm", fmu_type=1, guid=None):
+    directory, right_guid = arm
+    return run(host, {"TwoLinkArm": (str(directory), guid or right_guid, None)}, "instantiate", name,
+               fmu_type, uri)
+
+
+@pytest.mark.parametrize("form", ["encoded", "one slash", "localhost", "as written", "trailing slash"])
+def test_every_form_of_a_file_uri_reaches_the_resources(host, awkward_arm, form):
+    # RFC 8089 forms, percent-encoded (the space, '#', 'é' and '%' as %20, %23, %C3%A9, %25), and
+    # the unencoded path some hosts pass; pythonfmu alone reads only the last one and crashes on the rest
+    resources = (awkward_arm[0] / "resources").as_posix()
+    encoded = urllib.parse.quote(resources)
+    assert "%20" in encoded and "%23" in encoded and "%C3%A9" in encoded and "%25" in encoded
+    uri = {"encoded": "file://" + encoded, "one slash": "file:" + encoded, "localhost": "file://localhost" + encoded,
+           "as written": "file://" + resources, "trailing slash": "file://" + encoded + "/"}[form]
+    done = instantiate(host, awkward_arm, uri)
+    done.assert_finished()
+    assert (done["instance"], done["init"], done["step"]) == (1, OK, OK), done.output
+
+
+@pytest.mark.parametrize("name, fmu_type, uri, guid, message", [
+    ("arm", 1, "NULL", None, "fmuResourceLocation is NULL"),
+    ("arm", 1, "http://example.com/arm/resources", None, "is not a file URI"),
+    ("arm", 1, "file://server/arm/resources", None, 'names host "server": only local files can be read'),
+    ("arm", 1, "file:///nowhere/resources", None, "/nowhere/resources has no slavemodule.txt"),
+    ("arm", 1, "relative/resources", None, "is not a file URI"),
+    ("arm", 1, "file:relative/resources", None, "has no absolute path"),
+    ("NULL", 1, None, None, "instanceName is NULL or empty"),
+    ("", 1, None, None, "instanceName is NULL or empty"),
+    ("arm", 0, None, None, "fmuType must be fmi2CoSimulation"),
+    ("arm", 1, None, "{00000000-0000-0000-0000-000000000000}", "fmuGUID \"{00000000-0000-0000-0000-000000000000}\""
+                                                              " is not this FMU's"),
+    ("arm", 1, None, "NULL", "fmuGUID \"(NULL)\" is not this FMU's"),
+])
+def test_bad_instantiate_arguments_are_refused_with_a_message(host, awkward_arm, name, fmu_type, uri, guid, message):
+    if uri is None:
+        uri = (awkward_arm[0] / "resources").as_uri()
+    done = instantiate(host, awkward_arm, uri, name=name, fmu_type=fmu_type, guid=guid)
+    done.assert_finished()
+    assert done["instance"] == 0
+    assert len(done.logs) == 1 and " 3 logStatusError] fmi2Instantiate: " in done.logs[0] and message in done.logs[0], \
+        done.logs
 
 
 def test_concurrent_instances_on_host_threads_match_a_sequential_run(host, fmus):

@@ -33,7 +33,7 @@ def install(tree, cache, mutated):
     original_build_fmu, original_build_all = build.build_fmu, build.build_all
     mutated_path = (tree / mutated).resolve() if mutated else None
 
-    def compile_shim(workdir, model):
+    def compile_shim(workdir, model, guid=None):   # one shim for all, without the GUID check
         target = Path(workdir) / f"{model}.so"
         shutil.copyfile(cache / "shim.so", target)
         return target, None

@@ -35,9 +35,13 @@
  *      pythonfmu's PyGILState_Ensure/Release on every call only takes and
  *      gives back the GIL instead of creating and destroying a thread state
  *      -- see "Thread states";
- *   9. releases pythonfmu's Python state at process exit before pythonfmu's
+ *   9. checks fmi2Instantiate's arguments (instance name, type, GUID, resource
+ *      location: any correct file URI, percent-encoded or not), on which
+ *      pythonfmu would crash, and refuses bad ones with a message -- see
+ *      resources_folder;
+ *  10. releases pythonfmu's Python state at process exit before pythonfmu's
  *      static destructors run (see release_at_exit below);
- *  10. lets one host thread at a time into Python, through a gate shared by every
+ *  11. lets one host thread at a time into Python, through a gate shared by every
  *      FMU of the process, at which the others spin briefly before they sleep, so
  *      that a host stepping several FMUs on several threads at once hands the GIL
  *      over without a futex wake-up and a sleep per call -- see "The gate".
@@ -51,6 +55,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/mman.h>
 #include <time.h>
 
@@ -775,11 +780,123 @@ static void put_in_pool(Shim *s) {
 }
 
 
+/*
+ * fmi2Instantiate's arguments, checked before pythonfmu sees them: pythonfmu 0.7 crashes the host
+ * (a segfault, or an abort from std::string) on a NULL name or resource location, and on any
+ * resource location it cannot read -- it strips "file://" and decodes "%20" only, so correct
+ * URIs such as file:/dir, file://localhost/dir and any other percent-encoded character (#, é)
+ * send it to a folder that does not exist.  The shim reads the URI itself (RFC 8089: file:,
+ * an empty or "localhost" authority, an absolute path, every %XX decoded), checks that the
+ * folder holds pythonfmu's slavemodule.txt, and passes pythonfmu "file://" + that path.
+ */
+static int hex_digit(char c) {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+}
+
+/* ``path`` holds pythonfmu's slavemodule.txt */
+static int is_resources_folder(const char *path) {
+    char check[4200];
+    FILE *f;
+    snprintf(check, sizeof check, "%s/slavemodule.txt", path);
+    if ((f = fopen(check, "r")) == NULL) return 0;
+    fclose(f);
+    return 1;
+}
+
+/* ``from`` to ``to`` (of size ``size``), every %XX decoded if ``decode``, trailing slashes dropped;
+   0 if an escape is invalid (or decodes to NUL) or the path is too long */
+static int copy_path(const char *from, char *to, size_t size, int decode) {
+    size_t n = 0;
+    for (; *from != '\0'; from++) {
+        char c = *from;
+        if (decode && c == '%') {
+            int high = hex_digit(from[1]), low = high < 0 ? -1 : hex_digit(from[2]);
+            if (low < 0 || (high == 0 && low == 0)) return 0;
+            c = (char)(high * 16 + low);
+            from += 2;
+        }
+        if (n + 1 >= size) return 0;
+        to[n++] = c;
+    }
+    while (n > 1 && to[n - 1] == '/') n--;
+    to[n] = '\0';
+    return 1;
+}
+
+/* the local folder of the file URI ``uri`` in ``path``; 0 with the reason in ``why`` if there is none.
+   The path is percent-decoded; a host that did not encode it (a '#', a '%' in a folder name) is
+   served too: the path as written is tried when the decoded one is not the FMU's resources folder. */
+static int resources_folder(const char *uri, char *path, size_t size, char *why, size_t why_size) {
+    const char *p;
+    if (uri == NULL) {
+        snprintf(why, why_size, "fmuResourceLocation is NULL; it must be the file URI of the FMU's resources folder");
+        return 0;
+    }
+    if (strncasecmp(uri, "file:", 5) != 0) {
+        snprintf(why, why_size, "fmuResourceLocation \"%.300s\" is not a file URI (file:///path/to/resources)", uri);
+        return 0;
+    }
+    p = uri + 5;
+    if (p[0] == '/' && p[1] == '/') {   /* an authority: empty or localhost only */
+        const char *end = strchr(p + 2, '/');
+        size_t length = end ? (size_t)(end - (p + 2)) : strlen(p + 2);
+        if (length != 0 && !(length == 9 && strncasecmp(p + 2, "localhost", 9) == 0)) {
+            snprintf(why, why_size, "fmuResourceLocation \"%.300s\" names host \"%.*s\": only local files can be read",
+                     uri, (int)(length > 100 ? 100 : length), p + 2);
+            return 0;
+        }
+        p += 2 + length;
+    }
+    if (*p != '/') {
+        snprintf(why, why_size, "fmuResourceLocation \"%.300s\" has no absolute path", uri);
+        return 0;
+    }
+    if (!(copy_path(p, path, size, 1) && is_resources_folder(path)) &&
+        !(copy_path(p, path, size, 0) && is_resources_folder(path))) {
+        if (!copy_path(p, path, size, 1)) copy_path(p, path, size, 0);
+        snprintf(why, why_size, "fmuResourceLocation \"%.300s\": %.300s has no slavemodule.txt (not this FMU's"
+                 " resources folder?)", uri, path);
+        return 0;
+    }
+    if (strstr(path, "%20") != NULL) {  /* pythonfmu would read it as a space */
+        snprintf(why, why_size, "the resources folder \"%.300s\" has \"%%20\" in its name, which pythonfmu cannot read",
+                 path);
+        return 0;
+    }
+    return 1;
+}
+
+/* the reason fmi2Instantiate's arguments cannot be passed on, or NULL; the resources' URI for
+   pythonfmu in ``location`` */
+static const char *bad_arguments(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                                 fmi2String fmuResourceLocation, char *location, size_t size, char *why,
+                                 size_t why_size) {
+    char path[4096];
+    if (instanceName == NULL || instanceName[0] == '\0') return "instanceName is NULL or empty";
+    if (fmuType != fmi2CoSimulation) return "fmuType must be fmi2CoSimulation: this FMU has no Model Exchange interface";
+#ifdef SHIM_GUID
+    if (fmuGUID == NULL || strcmp(fmuGUID, SHIM_GUID) != 0) {
+        snprintf(why, why_size, "fmuGUID \"%.100s\" is not this FMU's \"%s\" (a modelDescription.xml of another build?)",
+                 fmuGUID ? fmuGUID : "(NULL)", SHIM_GUID);
+        return why;
+    }
+#else
+    (void)fmuGUID;
+#endif
+    if (!resources_folder(fmuResourceLocation, path, sizeof path, why, why_size)) return why;
+    snprintf(location, size, "file://%s", path);
+    return NULL;
+}
+
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     Shim *s;
-    char *key;
+    char *key, location[4200], why[1024];
+    const char *bad;
     fmi2Component handle;
     if (__atomic_load_n(&unloaded, __ATOMIC_ACQUIRE)) return NULL;
     pthread_once(&load_once, load);
@@ -790,6 +907,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     if (functions == NULL) return NULL;
+    bad = bad_arguments(instanceName, fmuType, fmuGUID, fmuResourceLocation, location, sizeof location, why,
+                        sizeof why);
+    if (bad != NULL) {
+        if (functions->logger)
+            functions->logger(functions->componentEnvironment, instanceName ? instanceName : "", fmi2Error,
+                              "logStatusError", "fmi2Instantiate: %s", bad);
+        return NULL;
+    }
     if (python_running()) {
         __atomic_store_n(&python_seen, 1, __ATOMIC_RELAXED);
         keep_thread_state();
@@ -798,13 +923,13 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         log_python_gone(functions, instanceName, "fmi2Instantiate");
         return NULL;
     }
-    key = make_key(fmuType, fmuGUID, fmuResourceLocation);
+    key = make_key(fmuType, fmuGUID, location);
     if (key == NULL) return NULL;
     s = take_pooled(key);
     if (s != NULL) {
         free(key);
         free(s->instance_name);
-        s->instance_name = strdup(instanceName ? instanceName : "");
+        s->instance_name = strdup(instanceName);
         s->host = *functions;
         s->own.allocateMemory = functions->allocateMemory;
         s->own.freeMemory = functions->freeMemory;
@@ -818,15 +943,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         }
         s->state = SHIM_DEAD;
         s->pool_key = key;
-        s->instance_name = strdup(instanceName ? instanceName : "");
+        s->instance_name = strdup(instanceName);
         s->host = *functions;
         s->own = *functions;
         s->own.logger = shim_logger;
         s->own.componentEnvironment = s;
         s->logging_on = loggingOn ? 1 : 0;
         /* the inner library drops every message when logging is off: keep it on and filter here */
-        s->inner = lib.fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &s->own, visible,
-                                       fmi2True);
+        s->inner = lib.fmi2Instantiate(instanceName, fmuType, fmuGUID, location, &s->own, visible, fmi2True);
         if (s->inner == NULL) {
             free(s->pool_key);
             free(s->instance_name);

@@ -14,6 +14,9 @@
  *   other-thread ARM GUID STEPS    instantiate on the main thread, step on another, free on main
  *   reissue      ARM GUID          free A, instantiate B, stale calls on A must not reach B
  *   foreign      ARM GUID REF RGUID  a PaperTrajectory handle passed to TwoLinkArm's functions
+ *   instantiate  ARM GUID NAME TYPE URI  fmi2Instantiate with these arguments ("NULL": a null
+ *                                  pointer; TYPE 0 model exchange, 1 co-simulation), then, if it
+ *                                  made an instance, one step
  * ARM, CTRL, REF: unzip directories of TwoLinkArm.fmu, ANSFTSMC.fmu, PaperTrajectory.fmu.
  * TwoLinkArm's value references: tau[1], tau[2] = 0, 1; q[1], q[2] = 4, 5.
  */
@@ -447,6 +450,19 @@ static int foreign(Fmu *arm, Fmu *ref) {
     return 0;
 }
 
+static const char *or_null(const char *argument) { return strcmp(argument, "NULL") == 0 ? NULL : argument; }
+
+static int instantiate_with(Fmu *arm, const char *name, int type, const char *uri) {
+    fmi2Component c = arm->fmi2Instantiate(or_null(name), (fmi2Type)type, or_null(arm->guid), or_null(uri),
+                                           &callbacks, fmi2False, fmi2False);
+    say("instance", c != NULL);
+    if (c == NULL) return 0;
+    say("init", initialise(arm, c, 0, NULL));
+    say("step", arm->fmi2DoStep(c, 0.0, 1e-3, fmi2True));
+    arm->fmi2FreeInstance(c);
+    return 0;
+}
+
 int main(int argc, char **argv) {
     Fmu arm, other;
     const char *mode = argc > 1 ? argv[1] : "";
@@ -471,6 +487,8 @@ int main(int argc, char **argv) {
         else if (strcmp(mode, "threads") == 0 && argc == 6) result = threads(&arm, atoi(argv[4]), atol(argv[5]));
         else if (strcmp(mode, "other-thread") == 0 && argc == 5) result = other_thread(&arm, atol(argv[4]));
         else if (strcmp(mode, "reissue") == 0) result = reissue(&arm);
+        else if (strcmp(mode, "instantiate") == 0 && argc == 7)
+            result = instantiate_with(&arm, argv[4], atoi(argv[5]), argv[6]);
     }
     if (result < 0) fail("unknown mode or wrong arguments");
     say("done", result);

@@ -17,9 +17,12 @@ Runs
     evaluation is a row with its error, see :func:`cosim.sweep.run_one`).  A task
     that raises (on the worker, before the sample ran) is retried by dask
     (``retries``); a task whose worker died is rescheduled by dask on another
-    worker, up to ``distributed.scheduler.allowed-failures`` deaths, after which
-    it is a row with the error ("the workers running it died"); a task the
-    scheduler cancelled is submitted again (``retries`` times).  So every sample
+    worker, up to ``distributed.scheduler.allowed-failures`` deaths.  Dask
+    counts a death against every task the worker held, those queued behind the
+    one that crashed it too, so a task it gives up on is run again, alone, once
+    the others are done, and only a sample whose workers die also then is a row
+    with that error; a task the scheduler cancelled is submitted again
+    (``retries`` times).  So every sample
     comes back as a row.  Every run starts with ``fmi2Reset`` and the samples'
     values are drawn up front, so a row does not depend on which worker ran it.
 """

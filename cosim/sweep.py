@@ -269,27 +269,50 @@ def _on_dask(system, runs, pending, evaluate, settings, finished, workers, sched
             index_of[future.key] = index
             return future
 
-        completed = as_completed([submit(index) for index in pending])
-        for future in completed:
-            index = index_of.pop(future.key)
+        def row_of(future, index, alone):
+            """The row of a finished task; None for a task to run again alone (its worker died while
+            other samples ran: the sample that crashed it may have been another one, queued with it)."""
             series = None
             try:
                 row, series = future.result()
             except KilledWorker as exc:     # the message names no worker nor key: a row is the same each time
-                row = failed_row(index, runs[index], f"every worker process that ran this sample died"
-                                 f" ({exc.allowed_failures + 1} of them; a crash in an FMU, or out of memory?):"
-                                 f" dask gives up on a task after distributed.scheduler.allowed-failures ="
-                                 f" {exc.allowed_failures}")
+                if not alone:
+                    return None, None
+                row = failed_row(index, runs[index], f"every worker process that ran this sample died, also with"
+                                 f" no other sample running ({exc.allowed_failures + 1} of them; a crash in an FMU,"
+                                 f" or out of memory?): dask gives up on a task after"
+                                 f" distributed.scheduler.allowed-failures = {exc.allowed_failures}")
             except CancelledError as exc:
                 if attempts[index] <= retries:
-                    completed.add(submit(index))
-                    continue
+                    return "again", None
                 row = failed_row(index, runs[index], f"cancelled by the scheduler {attempts[index]} times: {exc}")
             except Exception as exc:
                 row = failed_row(index, runs[index], f"the task failed on the worker {retries + 1} time(s):"
                                  f" {type(exc).__name__}: {exc}")
+            return row, series
+
+        suspects = []
+        completed = as_completed([submit(index) for index in pending])
+        for future in completed:
+            index = index_of.pop(future.key)
+            row, series = row_of(future, index, alone=False)
             future.release()     # its result leaves the worker's memory
             del future
+            if row is None:
+                suspects.append(index)
+            elif row == "again":
+                completed.add(submit(index))
+            else:
+                finished(row, series)
+        for index in sorted(suspects):   # one at a time: a death is then this sample's own
+            while True:
+                future = submit(index)
+                index_of.pop(future.key)
+                row, series = row_of(future, index, alone=True)
+                future.release()
+                del future
+                if row != "again":
+                    break
             finished(row, series)
     finally:
         if own_client:

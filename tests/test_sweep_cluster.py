@@ -186,9 +186,11 @@ def test_a_failing_sample_is_a_row_with_its_message(cluster, fmu_dir):
     assert all(not r["error"] and np.isfinite(r["IAE[1]"]) for r in by_mass[1.3])
     assert all(r["error"] == "the evaluation failed: ZeroDivisionError: m2 = 1.5 upsets this evaluation"
                for r in by_mass[1.5])
-    assert all(r["error"] == "every worker process that ran this sample died (2 of them; a crash in an FMU, or out"
-               " of memory?): dask gives up on a task after distributed.scheduler.allowed-failures = 1"
-               for r in by_mass[1.7])
+    # (a death counts against the tasks queued on the worker too: the 1.5 samples must still come
+    # back with their own error, not as casualties of the 1.7 ones)
+    assert all(r["error"] == "every worker process that ran this sample died, also with no other sample running"
+               " (2 of them; a crash in an FMU, or out of memory?): dask gives up on a task after"
+               " distributed.scheduler.allowed-failures = 1" for r in by_mass[1.7])
 
 
 # ---------------------------------------------------------------------------------------------------- the CLI

@@ -190,6 +190,36 @@ def test_a_bug_in_a_model_is_an_fmi_error_with_its_traceback_not_a_crash(tmp_pat
     fmu.free()
 
 
+BAD_INIT = """
+import sys, tempfile
+sys.path.insert(0, sys.argv[2])
+from cosim.fmi import Component
+from cosim.system import ComponentDescription
+component = Component(ComponentDescription("bad", sys.argv[1]), tempfile.mkdtemp())
+try:
+    component.instantiate()
+except Exception:
+    print("refused")
+for level, text in component.messages:
+    print(level, text)
+"""
+
+
+def test_a_percent_in_pythonfmus_own_report_is_text_not_a_format(tmp_path):
+    # pythonfmu hands the logger each message as the printf format, with no arguments; its own
+    # report of an exception (here the constructor's, with "%s" in its text) is not escaped, and the
+    # shim formatted it: vsnprintf read arguments that were never passed (a segfault of the host)
+    from ansftsmc.build import ROOT, build_fmu
+    path = build_fmu("BadInit", tmp_path, module="bad_init_model", class_name="BadInit",
+                     roots=(Path(__file__).resolve().parent / "models", ROOT), log=lambda *_: None)
+    script = tmp_path / "bad_init.py"
+    script.write_text(BAD_INIT)
+    done = subprocess.run([sys.executable, str(script), str(path), str(ROOT)], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0 and "refused" in done.stdout, (done.returncode, done.stdout + done.stderr)
+    assert "RuntimeError('cannot open %s: 100%s done %s%s%s%s%s%s')" in done.stdout, done.stdout
+
+
 def test_value_reference_one_past_the_end_is_unknown(fmu_dir):
     # bug caught: 0 <= vr <= len(values) (then an IndexError, reported as a bug, not as the host's error)
     fmu = Instance(fmu_dir / "TwoLinkArm.fmu")

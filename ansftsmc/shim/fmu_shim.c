@@ -667,11 +667,23 @@ static int wanted(const Shim *s, fmi2Status status, fmi2String category) {
     return 0;
 }
 
+/* pythonfmu passes every message as the format and no arguments after it (Fmi2Logger::debugLog),
+   so a '%' in it is text, not a conversion: FmuSlave.log writes '%' as "%%", but pythonfmu's own
+   reports of an exception (its repr, a path) are not escaped, and formatting them would read
+   arguments that were never passed.  Copy the message, "%%" read as '%'. */
+static void message_text(const char *message, char *text, size_t size) {
+    size_t n = 0;
+    for (; message != NULL && *message != '\0' && n + 1 < size; message++) {
+        if (message[0] == '%' && message[1] == '%') message++;
+        text[n++] = *message;
+    }
+    text[n] = '\0';
+}
+
 static void shim_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                         fmi2String category, fmi2String message, ...) {
     Shim *s = (Shim *)env;
     char text[16384];
-    va_list args;
     int from_model = category && (strcmp(category, "logStatusError") == 0 ||
                                   strcmp(category, "logStatusWarning") == 0);
     if (from_model) {
@@ -681,9 +693,7 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Statu
         return;  /* pythonfmu's report of the exception the model raised after logging it */
     }
     if (!wanted(s, status, category) || s->host.logger == NULL) return;
-    va_start(args, message);
-    vsnprintf(text, sizeof text, message ? message : "", args);
-    va_end(args);
+    message_text(message, text, sizeof text);
     (void)name;  /* a pooled inner instance still has the name it was first made with */
     s->host.logger(s->host.componentEnvironment, s->instance_name, status, category, "%s", text);
 }

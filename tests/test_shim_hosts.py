@@ -391,3 +391,38 @@ def test_a_child_forked_during_another_threads_call_can_call_the_fmus(fmu_dir, t
     # multiprocessing's fork start method, with a thread of the parent inside an FMU call
     done = run_script(FORK_DURING_A_CALL, tmp_path, fmu_dir / "TwoLinkArm.fmu")
     assert done.returncode == 0 and "child 0" in done.stdout, done.stdout + done.stderr
+
+
+BLOCKED_HOLDER = r"""
+import sys, threading, time
+sys.path.insert(0, sys.argv[2])
+from fmi_helpers import Instance, OK
+
+EVENT = threading.Event()          # what the waiting model's step waits for (up to 5 s)
+waiting, other = Instance(sys.argv[1], "waiting"), Instance(sys.argv[1], "other")
+assert waiting.initialize() == OK and other.initialize() == OK
+assert waiting.set_real({"u": 1.0}) == OK
+thread = threading.Thread(target=lambda: print("waiting-step", waiting.do_step(0.0, 1e-3)))
+thread.start()
+time.sleep(0.2)                    # the waiting instance is inside its step, with the GIL released
+start = time.perf_counter()
+print("other-step", other.do_step(0.0, 1e-3))
+print("other-took %.3f" % (time.perf_counter() - start))
+EVENT.set()
+thread.join()
+"""
+
+
+def test_a_call_blocked_with_the_gil_released_does_not_hold_up_other_fmus(tmp_path):
+    # A model whose step waits (with the GIL released) for something the host does after its
+    # call on another FMU: without the shim, that call takes the free GIL and runs; a gate that
+    # waits for its holder whatever the holder does made it wait until the model gave up (5 s;
+    # a deadlock if the model waits for ever).  A sleep, I/O, or a thread the model joins: same.
+    from ansftsmc.build import ROOT, build_fmu
+    path = build_fmu("Sleepy", tmp_path, module="sleepy_model", class_name="Sleepy",
+                     roots=(Path(__file__).resolve().parent / "models", ROOT), log=lambda *_: None)
+    done = run_script(BLOCKED_HOLDER, tmp_path, path)
+    assert done.returncode == 0 and "other-step 0" in done.stdout and "waiting-step 0" in done.stdout, \
+        done.stdout + done.stderr
+    took = float(done.stdout.split("other-took ")[1].split()[0])
+    assert took < 2.0, done.stdout

@@ -381,9 +381,19 @@ static void keep_thread_state(void) {
  * FMUs of a process share: a capsule in the sys module, made by the first shim copy that
  * needs it (its memory, the capsule's name included, is never freed: the capsule outlives
  * the library of the FMU that made it, which the host may unload).
+ * The gate is only a shortcut (the GIL keeps Python safe without it), so no thread waits at it
+ * for longer than SHIM_GATE_WAIT_US: then it goes on without the gate and waits for the GIL as
+ * it would without the shim.  The holder may have released the GIL inside its call -- a model
+ * sleeping, doing I/O or waiting for another thread (which may itself be waiting at the gate),
+ * pythonfmu's logger call after an exception -- or may never leave (a thread that Python ends
+ * in its call while it finalises); waiting at the gate for it would hold up, or deadlock, calls
+ * that the GIL alone lets through.
  */
 #ifndef SHIM_SPIN_US
 #define SHIM_SPIN_US 50
+#endif
+#ifndef SHIM_GATE_WAIT_US
+#define SHIM_GATE_WAIT_US 10000
 #endif
 #define GATE_NAME "_ansftsmc_shim_gate_v1"
 typedef struct Gate {
@@ -466,8 +476,10 @@ static int gate_enter(void) {
     struct timespec start;
     unsigned spins = 0;
     if (g == NULL || py.GILState_Check()) return 0;
-    if (__atomic_load_n(&g->depth, __ATOMIC_ACQUIRE) > 0 && pthread_equal(g->holder, self)) {
-        g->depth++;   /* a call from a host callback made without the GIL (only the holder sees itself) */
+    if (__atomic_load_n(&g->depth, __ATOMIC_ACQUIRE) > 0 &&
+        pthread_equal(__atomic_load_n(&g->holder, __ATOMIC_RELAXED), self)) {
+        /* a call from a host callback made without the GIL (only the holder sees itself) */
+        __atomic_store_n(&g->depth, g->depth + 1, __ATOMIC_RELAXED);
         return 1;
     }
     if (pthread_mutex_trylock(&g->mutex) != 0) {
@@ -481,10 +493,20 @@ static int gate_enter(void) {
                 if ((++spins & 63) == 0 && elapsed_ns(&start) > spin_ns) break;
             }
         }
-        if (!got) pthread_mutex_lock(&g->mutex);
+        if (!got) {
+            struct timespec deadline;
+            clock_gettime(CLOCK_REALTIME, &deadline);
+            deadline.tv_sec += SHIM_GATE_WAIT_US / 1000000;
+            deadline.tv_nsec += (long)(SHIM_GATE_WAIT_US % 1000000) * 1000L;
+            if (deadline.tv_nsec >= 1000000000L) {
+                deadline.tv_sec++;
+                deadline.tv_nsec -= 1000000000L;
+            }
+            if (pthread_mutex_timedlock(&g->mutex, &deadline) != 0) return 0; /* on, without the gate */
+        }
     }
     __atomic_store_n(&g->shut, 1, __ATOMIC_RELAXED);
-    g->holder = self;
+    __atomic_store_n(&g->holder, self, __ATOMIC_RELAXED);
     __atomic_store_n(&g->depth, 1, __ATOMIC_RELEASE);
     return 1;
 }
@@ -497,7 +519,7 @@ static void gate_leave(int entered) {
     Gate *g = gate;
     if (!entered) return;
     if (g->depth > 1) {
-        g->depth--;
+        __atomic_store_n(&g->depth, g->depth - 1, __ATOMIC_RELAXED);
         return;
     }
     __atomic_store_n(&g->depth, 0, __ATOMIC_RELEASE);

@@ -167,9 +167,10 @@ def _stage(staging, model, module, class_name, files, digest, version):
     return script, target, package
 
 
-def _compile_shim(workdir, model, guid=None):
-    """Compile the shim for the FMU ``model`` with ``guid`` (which its fmi2Instantiate then checks;
-    None: no check); return its path, or None (with the reason) if there is no compiler."""
+def _compile_shim(workdir, model, guid=None, script=None):
+    """Compile the shim for the FMU ``model`` with ``guid`` and the name of its pythonfmu script
+    ``script`` (which its fmi2Instantiate then checks, in the resources' slavemodule.txt; None: no
+    check); return its path, or None (with the reason) if there is no compiler."""
     compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         return None, "no C compiler (cc or gcc) found"
@@ -180,7 +181,8 @@ def _compile_shim(workdir, model, guid=None):
     output = workdir / f"{model}.so"
     command = [compiler, "-shared", "-fPIC", "-O2", "-Wall", "-o", str(output), str(SHIM_SOURCE),
                f"-I{headers}", f'-DSHIM_BUILD_LIBPYTHON="{libpython}"',
-               *([f'-DSHIM_GUID="{guid}"'] if guid else []), "-ldl", "-lpthread"]
+               *([f'-DSHIM_GUID="{guid}"'] if guid else []),
+               *([f'-DSHIM_MODULE="{script}"'] if script else []), "-ldl", "-lpthread"]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
         return None, f"the shim did not compile:\n{result.stderr}"
@@ -258,7 +260,7 @@ def build_fmu(model, build_dir=DEFAULT_BUILD_DIR, force=False, log=print, module
                     del sys.modules[name]
             sys.path[:] = path_before
         shim, problem = (None, "the shim is for Linux only") if not sys.platform.startswith("linux") \
-            else _compile_shim(temp, model, expected_guid(model, digest))
+            else _compile_shim(temp, model, expected_guid(model, digest), script.stem)
         if shim is None:
             log(f"warning: {model}.fmu uses pythonfmu's plain binary ({problem}); C hosts then need"
                 " LD_PRELOAD=<path of libpython3.x.so>")

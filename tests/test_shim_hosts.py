@@ -209,7 +209,7 @@ def test_every_form_of_a_file_uri_reaches_the_resources(host, awkward_arm, form)
     ("arm", 1, "NULL", None, "fmuResourceLocation is NULL"),
     ("arm", 1, "http://example.com/arm/resources", None, "is not a file URI"),
     ("arm", 1, "file://server/arm/resources", None, 'names host "server": only local files can be read'),
-    ("arm", 1, "file:///nowhere/resources", None, "/nowhere/resources has no slavemodule.txt"),
+    ("arm", 1, "file:///nowhere/resources", None, "/nowhere/resources is not this FMU's resources folder"),
     ("arm", 1, "relative/resources", None, "is not a file URI"),
     ("arm", 1, "file:relative/resources", None, "has no absolute path"),
     ("NULL", 1, None, None, "instanceName is NULL or empty"),
@@ -227,6 +227,23 @@ def test_bad_instantiate_arguments_are_refused_with_a_message(host, awkward_arm,
     assert done["instance"] == 0
     assert len(done.logs) == 1 and " 3 logStatusError] fmi2Instantiate: " in done.logs[0] and message in done.logs[0], \
         done.logs
+
+
+@pytest.mark.parametrize("folder", ["another FMU's", "without the model script"])
+def test_resources_of_another_fmu_or_without_the_model_script_are_refused(host, fmus, tmp_path, folder):
+    # pythonfmu imports the script slavemodule.txt names: with another FMU's resources this FMU
+    # became that FMU's model under its own GUID; without the script pythonfmu segfaulted the host
+    directory, guid, _ = fmus["TwoLinkArm"]
+    if folder == "another FMU's":
+        resources = Path(fmus["PaperTrajectory"][0]) / "resources"
+    else:
+        resources = tmp_path / "broken" / "resources"
+        shutil.copytree(Path(directory) / "resources", resources)
+        (resources / ((resources / "slavemodule.txt").read_text().strip() + ".py")).unlink()
+    done = instantiate(host, (Path(directory), guid), resources.as_uri())
+    done.assert_finished()
+    assert done["instance"] == 0
+    assert len(done.logs) == 1 and "is not this FMU's resources folder" in done.logs[0], done.logs
 
 
 def test_concurrent_instances_on_host_threads_match_a_sequential_run(host, fmus):

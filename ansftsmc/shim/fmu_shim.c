@@ -828,11 +828,23 @@ static int hex_digit(char c) {
     return -1;
 }
 
-/* ``path`` holds pythonfmu's slavemodule.txt */
+/* ``path`` holds pythonfmu's slavemodule.txt, naming this FMU's model script (SHIM_MODULE, compiled
+   in by ansftsmc/build.py), and that script: pythonfmu reads the first line of slavemodule.txt and
+   imports <line>.py from the folder; without the script it crashes the host, and another FMU's
+   resources would make this FMU, under its own GUID, the other FMU's model */
 static int is_resources_folder(const char *path) {
-    char check[4200];
+    char check[4200], module[256];
     FILE *f;
     snprintf(check, sizeof check, "%s/slavemodule.txt", path);
+    if ((f = fopen(check, "r")) == NULL) return 0;
+    if (fgets(module, sizeof module, f) == NULL) module[0] = '\0';
+    fclose(f);
+    module[strcspn(module, "\n")] = '\0';
+#ifdef SHIM_MODULE
+    if (strcmp(module, SHIM_MODULE) != 0) return 0;
+#endif
+    if (module[0] == '\0' || strchr(module, '/') != NULL) return 0;
+    snprintf(check, sizeof check, "%s/%s.py", path, module);
     if ((f = fopen(check, "r")) == NULL) return 0;
     fclose(f);
     return 1;
@@ -889,8 +901,8 @@ static int resources_folder(const char *uri, char *path, size_t size, char *why,
     if (!(copy_path(p, path, size, 1) && is_resources_folder(path)) &&
         !(copy_path(p, path, size, 0) && is_resources_folder(path))) {
         if (!copy_path(p, path, size, 1)) copy_path(p, path, size, 0);
-        snprintf(why, why_size, "fmuResourceLocation \"%.300s\": %.300s has no slavemodule.txt (not this FMU's"
-                 " resources folder?)", uri, path);
+        snprintf(why, why_size, "fmuResourceLocation \"%.300s\": %.300s is not this FMU's resources folder (no"
+                 " slavemodule.txt naming its model script, or no script)", uri, path);
         return 0;
     }
     if (strstr(path, "%20") != NULL) {  /* pythonfmu would read it as a space */

@@ -833,7 +833,7 @@ static int hex_digit(char c) {
    imports <line>.py from the folder; without the script it crashes the host, and another FMU's
    resources would make this FMU, under its own GUID, the other FMU's model */
 static int is_resources_folder(const char *path) {
-    char check[4200], module[256];
+    char check[4400], module[256];   /* a path (< 4096), "/", a module name, ".py" */
     FILE *f;
     snprintf(check, sizeof check, "%s/slavemodule.txt", path);
     if ((f = fopen(check, "r")) == NULL) return 0;

@@ -396,7 +396,9 @@ static void keep_thread_state(void) {
 #define SHIM_GATE_WAIT_US 10000
 #endif
 #define GATE_NAME "_ansftsmc_shim_gate_v1"
+#define GATE_MAGIC 0x616e7367u /* a capsule of that name that is not a gate is not used as one */
 typedef struct Gate {
+    unsigned magic;      /* GATE_MAGIC */
     pthread_mutex_t mutex;
     int shut;            /* a thread holds the mutex (what the spinners read) */
     int depth;           /* nesting of the holder's calls */
@@ -404,6 +406,9 @@ typedef struct Gate {
     char name[32];       /* the capsule's name: it must outlive the shim copy that made it */
 } Gate;
 static Gate *gate = NULL;        /* the process's gate, once found */
+static int gate_fork_handler = 0; /* gate_after_fork is registered (in load: not under the GIL, which a
+                                     fork handler of another library may take while glibc holds its
+                                     atfork lock) */
 static int gate_looked_up = 0;   /* looked for it (found or not: only once) */
 static long spin_ns = -1;        /* how long to spin at a shut gate */
 
@@ -447,6 +452,7 @@ static void look_up_gate(void) {
         !py.Unicode_FromString || !py.Capsule_New || !py.Capsule_GetPointer || !py.DecRef || !py.Err_Clear)
         return;
     if ((made = (Gate *)calloc(1, sizeof(Gate))) == NULL) return;
+    made->magic = GATE_MAGIC;
     pthread_mutex_init(&made->mutex, NULL);
     snprintf(made->name, sizeof made->name, "%s", GATE_NAME);
     gil = py.GILState_Ensure();
@@ -458,7 +464,7 @@ static void look_up_gate(void) {
     if (capsule != NULL) found = py.Dict_SetDefault(sys_dict, key, capsule); /* atomic under the GIL */
     if (found != NULL) {
         Gate *shared = (Gate *)py.Capsule_GetPointer(found, GATE_NAME);
-        if (shared != NULL && pthread_atfork(NULL, NULL, gate_after_fork) == 0)
+        if (shared != NULL && shared->magic == GATE_MAGIC && gate_fork_handler)
             __atomic_store_n(&gate, shared, __ATOMIC_RELEASE);
         if (found == capsule) made = NULL;   /* ours is the process's gate now */
     }
@@ -592,6 +598,7 @@ static void load(void) {
     __atomic_store_n(&python_seen, py.IsInitialized(), __ATOMIC_RELAXED);
     warnings_as_ok = getenv("ANSFTSMC_WARNINGS_AS_OK") != NULL && strcmp(getenv("ANSFTSMC_WARNINGS_AS_OK"), "1") == 0;
     thread_state_key_made = pthread_key_create(&thread_state_key, thread_exits) == 0;
+    gate_fork_handler = pthread_atfork(NULL, NULL, gate_after_fork) == 0;
     if (!dladdr((void *)&load, &info) || info.dli_fname == NULL) {
         snprintf(lib.error, sizeof lib.error, "cannot locate the FMU binary directory");
         return;

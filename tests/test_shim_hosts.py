@@ -191,7 +191,8 @@ def instantiate(host, arm, uri, name="arm", fmu_type=1, guid=None):
                fmu_type, uri)
 
 
-@pytest.mark.parametrize("form", ["encoded", "one slash", "localhost", "as written", "trailing slash"])
+@pytest.mark.parametrize("form", ["encoded", "one slash", "localhost", "as written", "trailing slash",
+                                  "spaces only"])
 def test_every_form_of_a_file_uri_reaches_the_resources(host, awkward_arm, form):
     # RFC 8089 forms, percent-encoded (the space, '#', 'é' and '%' as %20, %23, %C3%A9, %25), and
     # the unencoded path some hosts pass; pythonfmu alone reads only the last one and crashes on the rest
@@ -199,7 +200,8 @@ def test_every_form_of_a_file_uri_reaches_the_resources(host, awkward_arm, form)
     encoded = urllib.parse.quote(resources)
     assert "%20" in encoded and "%23" in encoded and "%C3%A9" in encoded and "%25" in encoded
     uri = {"encoded": "file://" + encoded, "one slash": "file:" + encoded, "localhost": "file://localhost" + encoded,
-           "as written": "file://" + resources, "trailing slash": "file://" + encoded + "/"}[form]
+           "as written": "file://" + resources, "trailing slash": "file://" + encoded + "/",
+           "spaces only": "file://" + resources.replace(" ", "%20")}[form]
     done = instantiate(host, awkward_arm, uri)
     done.assert_finished()
     assert (done["instance"], done["init"], done["step"]) == (1, OK, OK), done.output

@@ -857,17 +857,20 @@ static int is_resources_folder(const char *path) {
     return 1;
 }
 
-/* ``from`` to ``to`` (of size ``size``), every %XX decoded if ``decode``, trailing slashes dropped;
-   0 if an escape is invalid (or decodes to NUL) or the path is too long */
+/* ``from`` to ``to`` (of size ``size``), every %XX decoded if ``decode`` (a '%' not followed by two
+   hex digits is kept: a host that encoded the spaces only), trailing slashes dropped; 0 if an
+   escape decodes to NUL or the path is too long */
 static int copy_path(const char *from, char *to, size_t size, int decode) {
     size_t n = 0;
     for (; *from != '\0'; from++) {
         char c = *from;
         if (decode && c == '%') {
             int high = hex_digit(from[1]), low = high < 0 ? -1 : hex_digit(from[2]);
-            if (low < 0 || (high == 0 && low == 0)) return 0;
-            c = (char)(high * 16 + low);
-            from += 2;
+            if (high == 0 && low == 0) return 0;
+            if (low >= 0) {
+                c = (char)(high * 16 + low);
+                from += 2;
+            }
         }
         if (n + 1 >= size) return 0;
         to[n++] = c;

@@ -245,13 +245,9 @@ def rk4(f, x, h, n):
     return x
 
 
-@pytest.mark.parametrize("h, substeps", [(0.01, 1), (0.02, 1), (0.05, 3), (0.06, 3)])
-def test_robot_arm_step_is_ceil_h_over_max_step_rk4_substeps(robot_dir, h, substeps):
-    # the module's docstring: equal RK4 sub-steps no longer than max_internal_step, ceil(h / max_step)
-    # of them (h = 0.01 and 0.02 with max_internal_step = 0.02: one; 0.05 and 0.06: three); the
-    # reference is RK4 on pinocchio's aba (bugs caught: at least two sub-steps, a sub-step too many
-    # or too few where h / max_step is not an integer)
-    rng = np.random.default_rng(8)
+def ur5_random_state(seed):
+    """A random UR5 start state and held torque: (the arm FMU's values, x' = f(x) on pinocchio's aba, x0)."""
+    rng = np.random.default_rng(seed)
     q, dq, tau = rng.uniform(-1, 1, 6), rng.uniform(-2, 2, 6), rng.uniform(-20, 20, 6)
     model, data = pinocchio_model(UR5_URDF, 1.0, [0.0] * 6, [0, 0, -9.81])
 
@@ -260,8 +256,17 @@ def test_robot_arm_step_is_ceil_h_over_max_step_rk4_substeps(robot_dir, h, subst
 
     values = {f"{name}[{i + 1}]": x for name, v in (("q_start", q), ("dq_start", dq), ("tau", tau))
               for i, x in enumerate(v)}
+    return values, f, np.concatenate([q, dq])
+
+
+@pytest.mark.parametrize("h, substeps", [(0.01, 1), (0.02, 1), (0.05, 3), (0.06, 3)])
+def test_robot_arm_step_is_ceil_h_over_max_step_rk4_substeps(robot_dir, h, substeps):
+    # the module's docstring: equal RK4 sub-steps no longer than max_internal_step, ceil(h / max_step)
+    # of them (h = 0.01 and 0.02 with max_internal_step = 0.02: one; 0.05 and 0.06: three); the
+    # reference is RK4 on pinocchio's aba (bugs caught: at least two sub-steps, a sub-step too many
+    # or too few where h / max_step is not an integer)
+    values, f, x0 = ur5_random_state(8)
     got = np.concatenate(arm_state(robot_dir, "UR5_Arm", {**values, "max_internal_step": 0.02}, 6, h))
-    x0 = np.concatenate([q, dq])
     expected = rk4(f, x0, h, substeps)
     assert np.max(np.abs(got - expected)) <= 1e-11 * np.max(np.abs(expected))
     for other in (substeps - 1, substeps + 1):   # the test tells a sub-step more or less apart
@@ -447,17 +452,8 @@ def test_robot_arms_default_substep_is_the_two_link_arms(robot_dir):
         variables = {v.name: v for v in read_model_description(str(robot_dir / f"{name}.fmu")).modelVariables}
         defaults[name] = float(variables["max_internal_step"].start)
     assert defaults["UR5_Arm"] == defaults["TwoLinkArm"] == 5e-4
-    rng = np.random.default_rng(9)
-    q, dq, tau = rng.uniform(-1, 1, 6), rng.uniform(-2, 2, 6), rng.uniform(-20, 20, 6)
-    model, data = pinocchio_model(UR5_URDF, 1.0, [0.0] * 6, [0, 0, -9.81])
-
-    def f(x):
-        return np.concatenate([x[6:], pin.aba(model, data, x[:6], x[6:], tau)])
-
-    values = {f"{name}[{i + 1}]": x for name, v in (("q_start", q), ("dq_start", dq), ("tau", tau))
-              for i, x in enumerate(v)}
+    values, f, x0 = ur5_random_state(9)
     got = np.concatenate(arm_state(robot_dir, "UR5_Arm", values, 6, 0.01))
-    x0 = np.concatenate([q, dq])
     expected = rk4(f, x0, 0.01, 20)
     assert np.max(np.abs(got - expected)) <= 1e-11 * np.max(np.abs(expected))
     for other in (1, 10, 40):      # one sub-step per step, twice or half as long as the default

@@ -9,11 +9,13 @@ built from, even in a process that has imported another version of the project
 identical (same guid, same modelDescription.xml, same zip bytes); and editing
 one model's law changes that FMU's guid and no other's.
 
-On Linux the binary ``binaries/linux64/<model>.so`` is the shim of
-``ansftsmc/shim/fmu_shim.c`` (compiled with ``cc`` at build time), which loads
-libpython itself and forwards to pythonfmu's ``libpythonfmu-export.so``; if no
-C compiler is found, pythonfmu's binary is used as is and C hosts need
-``LD_PRELOAD=<libpython>``.
+On Linux the binary ``binaries/linux64/<model>.so`` is the project's C shim
+(``ansftsmc/shim/*.c``, compiled with ``cc`` at build time), which forwards to
+pythonfmu's ``libpythonfmu-export.so``.  A self-contained FMU (the default) also
+carries a CPython runtime (``ansftsmc/runtime.py``), which the shim starts in a
+process without Python; a lean one (``self_contained=False``) loads the target's
+libpython.  Without a C compiler only lean FMUs with pythonfmu's plain binary
+can be built, and C hosts then need ``LD_PRELOAD=<libpython>``.
 """
 import ast
 import hashlib
@@ -30,7 +32,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNTIME_PACKAGES = ("fmu_common", "fmu_plant", "fmu_controller", "fmu_trajectory")
-SHIM_SOURCE = Path(__file__).resolve().parent / "shim" / "fmu_shim.c"
+SHIM_FOLDER = Path(__file__).resolve().parent / "shim"
+SHIM_SOURCES = tuple(sorted(SHIM_FOLDER.glob("*.c")))
+#: what else an FMU's bytes depend on besides its model's sources
+BUILD_FILES = tuple(sorted(SHIM_FOLDER.glob("*.[ch]"))) + tuple(
+    Path(__file__).resolve().parent / name for name in ("build.py", "runtime.py", "elf.py"))
 DEFAULT_BUILD_DIR = Path("build") / "fmus"
 
 
@@ -98,13 +104,21 @@ def module_closure(module, roots=(ROOT,)):
     return sorted(((root, path) for path, root in found.items()), key=lambda item: str(item[1]))
 
 
-def source_digest(module, roots=(ROOT,)):
-    """Digest of everything the FMU of ``module`` is built from: its run-time closure, the shim, this build."""
+def variant(self_contained):
+    """What the FMU's guid says of its form: the CPython it carries, or "lean"."""
+    from ansftsmc import runtime
+
+    return f"self-contained CPython {runtime.VERSION} linux64" if self_contained else "lean"
+
+
+def source_digest(module, roots=(ROOT,), self_contained=True):
+    """Digest of everything the FMU of ``module`` is built from: its run-time closure, the shim, this
+    build, and its form (self-contained, with which CPython; or lean)."""
     import pythonfmu
 
     digest = hashlib.sha256()
-    digest.update(f"{project_version()}|pythonfmu {pythonfmu.__version__}".encode())
-    for root, path in module_closure(module, roots) + [(ROOT, SHIM_SOURCE), (ROOT, Path(__file__).resolve())]:
+    digest.update(f"{project_version()}|pythonfmu {pythonfmu.__version__}|{variant(self_contained)}".encode())
+    for root, path in module_closure(module, roots) + [(ROOT, path) for path in BUILD_FILES]:
         digest.update(str(path.relative_to(root)).encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
@@ -136,8 +150,8 @@ def _private(text, package):
     return _IMPORT.sub(lambda m: f"{m.group(1)}{m.group(2)} {package}.{m.group(3)}", text)
 
 
-def _stage(staging, model, module, class_name, files, digest, version):
-    """Write the pythonfmu script and the private run-time package into ``staging``."""
+def _stage(staging, model, module, files, digest):
+    """Write the private run-time package of ``model`` into ``staging``; return its folder and name."""
     # One private package per model and sources: FMUs extracted to different folders
     # share modules only with FMUs of the same model and sources.
     package = f"_ansftsmc_{model}_{digest}"
@@ -148,6 +162,16 @@ def _stage(staging, model, module, class_name, files, digest, version):
         destination = target / source.relative_to(root)
         destination.parent.mkdir(parents=True, exist_ok=True)
         destination.write_text(_private(source.read_text(), package))
+    return target, package
+
+
+def _script_imports(package, module):
+    """The modules the pythonfmu script of :func:`_write_script` imports."""
+    return [f"{package}.fmu_common.slave", f"{package}.{module}", "ctypes"]
+
+
+def _write_script(staging, model, module, class_name, package, digest, version, runtime_statement):
+    """Write the pythonfmu script into ``staging``; return its path."""
     # The module name is the file name: unique per model and sources, so that FMUs of
     # other versions can be loaded in the same process.
     script = staging / f"{model}_{digest}.py"
@@ -156,7 +180,8 @@ def _stage(staging, model, module, class_name, files, digest, version):
         f"from {package}.fmu_common import slave as _slave\n"
         f"from {package}.{module} import {class_name}\n\n"
         f'_slave.FmuSlave.source_digest = "{digest}"\n'
-        f'_slave.FmuSlave.project_version = "{version}"\n\n'
+        f'_slave.FmuSlave.project_version = "{version}"\n'
+        f"_slave.FmuSlave.runtime = {runtime_statement!r}\n\n"
         "# pythonfmu 0.7 re-executes this file at every fmi2Instantiate to find the model class\n"
         "# (so it is bound here, not defined: a class defined here would be created, and leaked,\n"
         "# each time) and then releases a reference to this module's globals that it never took.\n"
@@ -164,13 +189,14 @@ def _stage(staging, model, module, class_name, files, digest, version):
         "# shutdown and free the globals while still in use.\n"
         "import ctypes as _ctypes\n"
         "_ctypes.pythonapi.Py_IncRef(_ctypes.py_object(globals()))\n")
-    return script, target, package
+    return script
 
 
-def _compile_shim(workdir, model, guid=None, script=None):
+def _compile_shim(workdir, model, guid=None, script=None, runtime=None):
     """Compile the shim for the FMU ``model`` with ``guid`` and the name of its pythonfmu script
     ``script`` (which its fmi2Instantiate then checks, in the resources' slavemodule.txt; None: no
-    check); return its path, or None (with the reason) if there is no compiler."""
+    check), and the start-up of ``runtime`` (a :class:`ansftsmc.runtime.Runtime`; None: a lean FMU);
+    return its path, or None (with the reason) if there is no compiler."""
     compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         return None, "no C compiler (cc or gcc) found"
@@ -178,40 +204,95 @@ def _compile_shim(workdir, model, guid=None, script=None):
 
     headers = Path(fmpy.__file__).parent / "c-code"
     libpython = Path(sysconfig.get_config_var("LIBDIR") or "") / (sysconfig.get_config_var("LDLIBRARY") or "")
+    defines = {"SHIM_BUILD_LIBPYTHON": str(libpython), "SHIM_GUID": guid, "SHIM_MODULE": script,
+               **(runtime.defines if runtime else {})}
     output = workdir / f"{model}.so"
-    command = [compiler, "-shared", "-fPIC", "-O2", "-Wall", "-o", str(output), str(SHIM_SOURCE),
-               f"-I{headers}", f'-DSHIM_BUILD_LIBPYTHON="{libpython}"',
-               *([f'-DSHIM_GUID="{guid}"'] if guid else []),
-               *([f'-DSHIM_MODULE="{script}"'] if script else []), "-ldl", "-lpthread"]
+    command = [compiler, "-shared", "-fPIC", "-O2", "-Wall", "-fvisibility=hidden", "-o", str(output),
+               "-include", str(SHIM_FOLDER / "glibc_compat.h"), *map(str, SHIM_SOURCES), f"-I{headers}",
+               *([f"-I{runtime.include}"] if runtime else []),
+               *(f'-D{name}="{value}"' for name, value in defines.items() if value is not None),
+               # libdl and libpthread by name: a glibc older than 2.34 has dlopen and pthread_* there
+               "-Wl,--no-as-needed", "-l:libdl.so.2", "-l:libpthread.so.0"]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
         return None, f"the shim did not compile:\n{result.stderr}"
     return output, None
 
 
-def _rewrite_zip(built, destination, shim):
-    """Copy ``built`` to ``destination`` with fixed timestamps, sorted entries and the shim."""
+#: pythonfmu's package as an FMU needs it at run time: the slave and its variables, not the FMU
+#: builder and its command line (whose imports -- argparse, zipfile, tempfile, ... -- a runtime
+#: would otherwise carry)
+PYTHONFMU_INIT = (
+    '"""pythonfmu\'s run-time part, as ansftsmc-fmu ships it in an FMU (no builder, no command line)."""\n'
+    "from ._version import __version__\n"
+    "from .enums import Fmi2Causality, Fmi2Initial, Fmi2Variability\n"
+    "from .fmi2slave import Fmi2Slave\n"
+    "from .variables import Boolean, Integer, Real, String\n"
+    "from .default_experiment import DefaultExperiment\n")
+PYTHONFMU_BUILD_ONLY = ("__main__.py", "builder.py", "csvbuilder.py", "deploy.py")
+
+
+def _run_time_pythonfmu(entries):
+    """``entries`` (an FMU's {name: bytes}) with pythonfmu's build-only modules left out."""
+    entries = {name: data for name, data in entries.items()
+               if not (name.startswith("resources/pythonfmu/") and name.rpartition("/")[2] in PYTHONFMU_BUILD_ONLY)}
+    entries["resources/pythonfmu/__init__.py"] = PYTHONFMU_INIT.encode()
+    return entries
+
+
+def _pythonfmu_view(folder):
+    """pythonfmu's package, as an FMU carries it, copied into ``folder`` (to read its imports)."""
+    import pythonfmu
+
+    source = Path(pythonfmu.__file__).parent
+    target = Path(folder) / "pythonfmu"
+    target.mkdir(parents=True)
+    for path in source.glob("*.py"):
+        if path.name not in PYTHONFMU_BUILD_ONLY:
+            shutil.copy(path, target / path.name)
+    (target / "__init__.py").write_text(PYTHONFMU_INIT)
+    return target.parent
+
+
+def _pythonfmu_binary():
+    import pythonfmu
+
+    return Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
+
+
+def _rewrite_zip(built, destination, shim, runtime=None):
+    """Copy ``built`` to ``destination`` with fixed timestamps, sorted entries, the shim, pythonfmu's
+    run-time part only and, for a self-contained FMU, its ``runtime`` (and no Windows binary, which
+    would need a Python)."""
     with zipfile.ZipFile(built) as source:
         entries = {info.filename: source.read(info) for info in source.infolist()
                    if not info.filename.endswith("/") and "__pycache__" not in info.filename}
+    entries = _run_time_pythonfmu(entries)
     if shim is not None:
         inner = "binaries/linux64/libpythonfmu-export.so"
         for name in list(entries):
             if name.startswith("binaries/linux64/") and name.endswith(".so"):
                 entries[inner] = entries.pop(name)
         entries[f"binaries/linux64/{Path(shim).name}"] = Path(shim).read_bytes()
+    if runtime is not None:
+        entries = {name: data for name, data in entries.items() if not name.startswith("binaries/win")}
+        entries.update(runtime.files)
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
         for name in sorted(entries):
             info = zipfile.ZipInfo(name, date_time=_FIXED_ZIP_TIME)
             info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = (0o755 if name.endswith((".so", ".dll")) else 0o644) << 16
+            info.external_attr = (0o755 if name.endswith((".so", ".dll")) or ".so." in name else 0o644) << 16
             archive.writestr(info, entries[name])
     destination.write_bytes(buffer.getvalue())
 
 
+class BuildError(RuntimeError):
+    """An FMU cannot be built as asked."""
+
+
 def build_fmu(model, build_dir=DEFAULT_BUILD_DIR, force=False, log=print, module=None, class_name=None,
-              roots=(ROOT,)):
+              roots=(ROOT,), self_contained=True):
     """Build ``<build_dir>/<model>.fmu`` unless it is up to date; return its path.
 
     Parameters
@@ -230,17 +311,29 @@ def build_fmu(model, build_dir=DEFAULT_BUILD_DIR, force=False, log=print, module
         named ``model``.
     roots : sequence of path
         Folders the model's module and the run-time packages are found in.
+    self_contained : bool
+        Carry a CPython runtime (runs on a Linux x86-64 machine without Python); False: a lean FMU,
+        which needs a CPython with a shared libpython on the target.
     """
     from pythonfmu import FmuBuilder
 
+    from ansftsmc import runtime
+
     if module is None:
         module, class_name = MODELS[model]
+    if self_contained:
+        problem = runtime.available() or (None if (os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc"))
+                                          else "no C compiler (cc or gcc) found for the shim")
+        if problem:
+            raise BuildError(f"{model}.fmu cannot be self-contained: {problem}; build a lean FMU instead"
+                             " (--lean), which needs a Python on the target")
     roots = tuple(Path(r) for r in roots)
     build_dir = Path(build_dir)
     build_dir.mkdir(parents=True, exist_ok=True)
     destination = build_dir / f"{model}.fmu"
-    digest = source_digest(module, roots)
-    if not force and fmu_guid(destination) == expected_guid(model, digest):
+    digest = source_digest(module, roots, self_contained)
+    guid = expected_guid(model, digest)
+    if not force and fmu_guid(destination) == guid:
         return destination
     modules_before = set(sys.modules)
     path_before = list(sys.path)
@@ -248,8 +341,13 @@ def build_fmu(model, build_dir=DEFAULT_BUILD_DIR, force=False, log=print, module
         temp = Path(temp)
         staging = temp / "staging"
         staging.mkdir()
-        script, package_dir, package = _stage(staging, model, module, class_name, module_closure(module, roots),
-                                              digest, project_version())
+        package_dir, package = _stage(staging, model, module, module_closure(module, roots), digest)
+        carried = None
+        if self_contained:
+            carried = runtime.Runtime([staging, _pythonfmu_view(temp / "pythonfmu_view")],
+                                      _script_imports(package, module), [_pythonfmu_binary()])
+        script = _write_script(staging, model, module, class_name, package, digest, project_version(),
+                               carried.statement() if carried else "")
         try:
             built = FmuBuilder.build_FMU(script, dest=temp / "out", project_files=[package_dir])
         finally:
@@ -260,13 +358,15 @@ def build_fmu(model, build_dir=DEFAULT_BUILD_DIR, force=False, log=print, module
                     del sys.modules[name]
             sys.path[:] = path_before
         shim, problem = (None, "the shim is for Linux only") if not sys.platform.startswith("linux") \
-            else _compile_shim(temp, model, expected_guid(model, digest), script.stem)
+            else _compile_shim(temp, model, guid, script.stem, carried)
+        if shim is None and carried is not None:
+            raise BuildError(f"{model}.fmu: {problem}")
         if shim is None:
             log(f"warning: {model}.fmu uses pythonfmu's plain binary ({problem}); C hosts then need"
                 " LD_PRELOAD=<path of libpython3.x.so>")
         partial = destination.with_name(destination.name + ".part")
         try:
-            _rewrite_zip(built, partial, shim)
+            _rewrite_zip(built, partial, shim, carried)
             os.replace(partial, destination)   # never a half-written FMU under its own name
         finally:
             partial.unlink(missing_ok=True)
@@ -274,6 +374,7 @@ def build_fmu(model, build_dir=DEFAULT_BUILD_DIR, force=False, log=print, module
     return destination
 
 
-def build_all(build_dir=DEFAULT_BUILD_DIR, force=False, models=None, log=print):
+def build_all(build_dir=DEFAULT_BUILD_DIR, force=False, models=None, log=print, self_contained=True):
     """Build every FMU of the project (or ``models``); return {model: path}."""
-    return {model: build_fmu(model, build_dir, force, log) for model in (models or MODELS)}
+    return {model: build_fmu(model, build_dir, force, log, self_contained=self_contained)
+            for model in (models or MODELS)}

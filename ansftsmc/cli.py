@@ -131,13 +131,13 @@ def command_build(args):
     if args.urdf:
         try:
             build_robot(args.urdf, args.build_dir, name=args.name, force=args.force, log=log,
-                        nominal_urdf=args.nominal_urdf)
+                        nominal_urdf=args.nominal_urdf, self_contained=not args.lean)
         except RobotBuildError as exc:
             raise UserError(str(exc)) from None
     else:
         if args.name or args.nominal_urdf:
             raise UserError("--name and --nominal-urdf go with --urdf")
-        build_all(args.build_dir, force=args.force, log=log)
+        build_all(args.build_dir, force=args.force, log=log, self_contained=not args.lean)
     return 0
 
 
@@ -145,10 +145,10 @@ def _build_for(args, log):
     """Build the two-link FMUs, and a shipped robot's when the scenario is named after it (``run ur5``)."""
     from ansftsmc.build import build_all
     from ansftsmc.robots import build_robot, shipped_urdf
-    build_all(args.build_dir, log=log)
+    build_all(args.build_dir, log=log, self_contained=not args.lean)
     urdf = shipped_urdf(args.scenario)
     if urdf is not None:
-        build_robot(urdf, args.build_dir, name=args.scenario.upper(), log=log)
+        build_robot(urdf, args.build_dir, name=args.scenario.upper(), log=log, self_contained=not args.lean)
 
 
 def command_run(args):
@@ -360,14 +360,14 @@ def command_cross_check(args):
             if args.out or args.fmu or args.scenario or args.no_project:
                 raise UserError("--update-references rewrites the project's committed references only:"
                                 " give no OUT, --fmu, --scenario or --no-project with it")
-            build_all(args.build_dir, log=log)
+            build_all(args.build_dir, log=log, self_contained=not args.lean)
             for path in update_references(args.build_dir, experiment, log=log):
                 log(f"wrote {path}")
             return 0
         if not args.out:
             raise UserError("give the output folder OUT (or --update-references)")
         if not args.no_project:
-            build_all(args.build_dir, log=log)
+            build_all(args.build_dir, log=log, self_contained=not args.lean)
         cross_check(args.out, args.build_dir, fmus=args.fmu or (), scenarios=args.scenario or (),
                     project=not args.no_project, experiment=experiment, tool=args.tool,
                     version=args.tool_version, platform=args.platform, log=log)
@@ -415,7 +415,7 @@ def command_validate(args):
         failed += _validate_cross_check(args.cross_check, args.tolerance, not args.no_simulate)
         if not args.fmus:
             return 1 if failed else 0
-    paths = args.fmus or list(build_all(args.build_dir, log=lambda *_: None).values())
+    paths = args.fmus or list(build_all(args.build_dir, log=lambda *_: None, self_contained=not args.lean).values())
     for path in paths:
         if not Path(path).is_file():
             raise UserError(f"{path}: no such file")
@@ -456,6 +456,8 @@ def make_parser():
         p.set_defaults(function=function)
         p.add_argument("--build-dir", default=str(Path("build") / "fmus"), help="where the FMUs are built (default: build/fmus)")
         p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+        p.add_argument("--lean", action="store_true", help="build lean FMUs: no CPython inside (0.3 MB instead"
+                       " of 3 MB), so the target needs a Python with a shared libpython (default: self-contained)")
         return p
 
     p = add("build", "Build the FMUs (skips up-to-date ones).", command_build)
@@ -543,6 +545,7 @@ def make_parser():
 
 
 def main(argv=None):
+    from ansftsmc.build import BuildError
     from cosim.master import CosimError
     from cosim.scenario import ScenarioError
     from cosim.system import SystemDescriptionError
@@ -550,7 +553,7 @@ def main(argv=None):
     args = make_parser().parse_args(argv)
     try:
         return args.function(args)
-    except (UserError, CosimError, SystemDescriptionError, ScenarioError) as exc:
+    except (UserError, BuildError, CosimError, SystemDescriptionError, ScenarioError) as exc:
         if args.debug:
             raise
         print(f"ansftsmc {args.command}: error: {exc}", file=sys.stderr)

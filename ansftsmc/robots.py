@@ -57,7 +57,8 @@ def _load(urdf):
         raise RobotBuildError(str(exc) if str(urdf) in str(exc) else f"{urdf}: {exc}") from None
 
 
-def build_robot(urdf, build_dir=DEFAULT_BUILD_DIR, name=None, force=False, log=print, nominal_urdf=None):
+def build_robot(urdf, build_dir=DEFAULT_BUILD_DIR, name=None, force=False, log=print, nominal_urdf=None,
+                self_contained=True):
     """Build the five FMUs of the robot in ``urdf`` into ``build_dir``; return {model name: path}.
 
     Parameters
@@ -77,6 +78,8 @@ def build_robot(urdf, build_dir=DEFAULT_BUILD_DIR, name=None, force=False, log=p
         A second URDF of the same robot (same moving joints, in the same order, of the same
         types) whose inertial parameters the controllers' nominal model M0, C0, G0 takes
         (default: ``urdf``'s; the controllers' ``mass_scale`` scales either).
+    self_contained : bool
+        FMUs that carry a CPython runtime (default), or lean ones (see :func:`ansftsmc.build.build_fmu`).
 
     Raises
     ------
@@ -108,5 +111,6 @@ def build_robot(urdf, build_dir=DEFAULT_BUILD_DIR, name=None, force=False, log=p
                 _module_text(model_name, module, class_name, nominal_robot if is_controller else robot,
                              nominal_urdf if is_controller and nominal_urdf else urdf))
             built[model_name] = build_fmu(model_name, build_dir, force=force, log=log, module=module_name,
-                                          class_name=model_name, roots=(Path(generated), ROOT))
+                                          class_name=model_name, roots=(Path(generated), ROOT),
+                                          self_contained=self_contained)
     return built

@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 
 from ansftsmc.paper import paper_system  # noqa: E402
 from cosim import simulate  # noqa: E402
-from ansftsmc.build import SHIM_SOURCE, build_all  # noqa: E402
+from ansftsmc.build import SHIM_FOLDER, SHIM_SOURCES, build_all  # noqa: E402
 
 LOOP_SOURCE = Path(__file__).resolve().parent / "paper_loop.c"
 MODELS = ("ANSFTSMC", "TwoLinkArm", "PaperTrajectory")
@@ -48,7 +48,8 @@ def compile_c(source, output, *flags, shared=False):
     import fmpy
 
     compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    command = [compiler, *(["-shared", "-fPIC"] if shared else []), "-O2", "-Wall", "-o", str(output), str(source),
+    sources = [str(s) for s in source] if isinstance(source, (list, tuple)) else [str(source)]
+    command = [compiler, *(["-shared", "-fPIC"] if shared else []), "-O2", "-Wall", "-o", str(output), *sources,
                f"-I{Path(fmpy.__file__).parent / 'c-code'}", *flags, "-ldl", "-lpthread"]
     subprocess.run(command, check=True)
 
@@ -67,7 +68,8 @@ def unpack(fmu_dir, target, shim_flags=None):
         directory = Path(extract(str(fmu_dir / f"{model}.fmu"), unzipdir=str(target / model)))
         if shim_flags is not None:
             libpython = Path(sysconfig.get_config_var("LIBDIR") or "") / (sysconfig.get_config_var("LDLIBRARY") or "")
-            compile_c(SHIM_SOURCE, directory / "binaries" / "linux64" / f"{model}.so",
+            compile_c(SHIM_SOURCES, directory / "binaries" / "linux64" / f"{model}.so",
+                      "-include", str(SHIM_FOLDER / "glibc_compat.h"), "-fvisibility=hidden",
                       f'-DSHIM_BUILD_LIBPYTHON="{libpython}"', *shim_flags, shared=True)
         dirs += [str(directory), md.guid]
     return dirs
@@ -141,7 +143,8 @@ def main():
     with tempfile.TemporaryDirectory(prefix="bench_threads_") as temp:
         temp = Path(temp)
         fmu_dir = temp / "fmus"
-        build_all(fmu_dir, force=True, log=lambda *_: None)
+        # lean FMUs: their shim is recompiled below (bench_runtime.py compares the runtime)
+        build_all(fmu_dir, force=True, log=lambda *_: None, self_contained=False)
         program = temp / "paper_loop"
         compile_c(LOOP_SOURCE, program)
         new = unpack(fmu_dir, temp / "new")

@@ -25,6 +25,13 @@ def model_guid(model_name, source_digest):
     return "{" + str(uuid.uuid5(GUID_NAMESPACE, f"{model_name}:{source_digest}")) + "}"
 
 
+def _description(slave):
+    """The model's one-line text, then what the FMU needs on the target (its form, set by the build)."""
+    form = slave.runtime or "Lean: needs a CPython 3 with a shared libpython on the target."
+    text = slave.model_description_text.rstrip(". ")
+    return f"{text}. {form}" if text else form
+
+
 def build_model_description(slave):
     """Return the ``fmiModelDescription`` element of ``slave`` (an ``FmuSlave``)."""
     name = slave.modelName
@@ -32,7 +39,7 @@ def build_model_description(slave):
         "fmiVersion": "2.0",
         "modelName": name,
         "guid": model_guid(name, slave.source_digest),
-        "description": slave.model_description_text,
+        "description": _description(slave),
         "generationTool": f"ansftsmc-fmu {slave.project_version} (pythonfmu)",
         "version": slave.project_version,
         "variableNamingConvention": "structured",
@@ -40,7 +47,7 @@ def build_model_description(slave):
     })
     SubElement(root, "CoSimulation", {
         "modelIdentifier": name,
-        "needsExecutionTool": "true",
+        "needsExecutionTool": "false" if slave.runtime else "true",
         "canHandleVariableCommunicationStepSize": "true",
         "canInterpolateInputs": "false",
         "maxOutputDerivativeOrder": "0",

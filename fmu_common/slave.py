@@ -15,7 +15,7 @@ FMI-specific is handled here once:
   *error* state.  No exception ever reaches pythonfmu's binary: it reports one
   as fmi2Fatal and then releases its Python objects twice, which crashes the
   host at fmi2FreeInstance.  The call returns a harmless value instead, and the
-  project's C shim (``cosim/shim/fmu_shim.c``) returns fmi2Error for any call
+  project's C shim (``ansftsmc/shim/``) returns fmi2Error for any call
   during which the model logged an error;
 * the FMU state (``fmi2GetFMUstate`` and serialisation) covers every value and
   the internal attributes a model lists in ``state_attributes``.
@@ -156,10 +156,12 @@ class FmuSlave(Fmi2Slave):
     state_attributes = ()
     #: DefaultExperiment of the model description
     default_experiment_values = {"startTime": "0", "stopTime": "10", "stepSize": "0.001"}
-    #: set by the build (``cosim.build``): digest of the sources the FMU was built from
+    #: set by the build (``ansftsmc.build``): digest of the sources the FMU was built from
     source_digest = "unbuilt"
     #: set by the build: the project version
     project_version = "0"
+    #: set by the build: what a self-contained FMU carries and needs (one sentence); "" for a lean FMU
+    runtime = ""
 
     log_categories = {
         "logStatusWarning": "Messages with status fmi2Warning (values outside the recommended range)",

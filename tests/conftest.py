@@ -14,3 +14,13 @@ def fmu_dir(tmp_path_factory):
     directory = tmp_path_factory.mktemp("fmus")
     build_all(directory, force=True, log=lambda *_: None)
     return directory
+
+
+@pytest.fixture(scope="session")
+def lean_fmu_dir(tmp_path_factory):
+    """The project's lean FMUs (no CPython inside), built once per test session."""
+    from ansftsmc.build import build_all
+
+    directory = tmp_path_factory.mktemp("lean_fmus")
+    build_all(directory, force=True, log=lambda *_: None, self_contained=False)
+    return directory

@@ -71,10 +71,8 @@ def host(tmp_path_factory):
     return path
 
 
-@pytest.fixture(scope="module")
-def fmus(fmu_dir, tmp_path_factory):
+def unzip_fmus(fmu_dir, unzipped):
     """{model: (unzip directory, guid, {variable: value reference})}"""
-    unzipped = tmp_path_factory.mktemp("unzipped")
     result = {}
     for model in ("TwoLinkArm", "ANSFTSMC", "PaperTrajectory"):
         md = read_model_description(str(fmu_dir / f"{model}.fmu"))
@@ -83,6 +81,18 @@ def fmus(fmu_dir, tmp_path_factory):
     arm = result["TwoLinkArm"][2]
     assert (arm["tau[1]"], arm["tau[2]"], arm["q[1]"], arm["q[2]"]) == (0, 1, 4, 5)  # as shim_host.c assumes
     return result
+
+
+@pytest.fixture(scope="module")
+def fmus(fmu_dir, tmp_path_factory):
+    """The self-contained FMUs, unzipped (see unzip_fmus)."""
+    return unzip_fmus(fmu_dir, tmp_path_factory.mktemp("unzipped"))
+
+
+@pytest.fixture(scope="module")
+def lean_fmus(lean_fmu_dir, tmp_path_factory):
+    """The lean FMUs, unzipped: pythonfmu starts and finalises Python in a C host."""
+    return unzip_fmus(lean_fmu_dir, tmp_path_factory.mktemp("unzipped_lean"))
 
 
 def run(host, fmus, mode, *args, model="TwoLinkArm", other=None):
@@ -145,16 +155,30 @@ def test_calls_after_the_host_finalised_python(host, fmus):
     assert f"[new 3 logStatusError] fmi2Instantiate: {PYTHON_GONE}" in done.logs
 
 
-def test_calls_from_an_exit_handler_after_pythonfmu_finalised_python(host, fmus):
+def test_calls_from_an_exit_handler_after_pythonfmu_finalised_python(host, lean_fmus):
     # A C host whose exit handler (a static destructor, registered before the FMU was loaded)
-    # frees its instances: pythonfmu's own static destructor has finalised Python by then.
-    done = run(host, fmus, "exit-handler")
+    # frees its instances: with a lean FMU, pythonfmu's own static destructor has finalised
+    # Python by then.
+    done = run(host, lean_fmus, "exit-handler")
     assert done.rc == 0 and done.values.get("exit-handler-done") == 0, done.output
     assert done["initialized"] == 0
     for what in ("terminate", "step-after", "get-after"):
         assert done[what] == ERROR, what
     assert (done["free"], done["instantiate-null"]) == (0, 1)
     assert f"[late 3 logStatusError] fmi2Terminate: {PYTHON_GONE}" in done.logs
+
+
+def test_calls_from_an_exit_handler_work_with_a_self_contained_fmu(host, fmus):
+    # The runtime a self-contained FMU starts is never finalised (other FMUs of the process may
+    # use it): the same exit handler's calls just work.
+    done = run(host, fmus, "exit-handler")
+    assert done.rc == 0 and done.values.get("exit-handler-done") == 0, done.output
+    assert done["initialized"] == 1
+    assert (done["terminate"], done["get-after"]) == (OK, OK)
+    assert done["step-after"] == ERROR   # a step after fmi2Terminate is the model's error, as in any FMU
+    assert any("fmi2DoStep" in line and "terminated" in line for line in done.logs), done.logs
+    assert (done["free"], done["instantiate-null"]) == (0, 0)
+    assert not any(PYTHON_GONE in line for line in done.logs), done.logs
 
 
 def test_stale_handle_of_a_freed_instance_does_not_reach_the_next_instance(host, fmus):

@@ -452,12 +452,13 @@ def _prepare_fmus(tree, cache):
     if shim is None:
         print(problem)
         return 3
-    build.build_all(cache, force=True, log=lambda *_: None)
-    robots.build_robot(robots.ROBOT_DIR / "paper_two_link.urdf", cache, name="Paper", log=lambda *_: None)
-    robots.build_robot(robots.ROBOT_DIR / "ur5.urdf", cache, name="UR5", log=lambda *_: None)
+    lean = {"log": lambda *_: None, "self_contained": False}   # (see mutation_support.install)
+    build.build_all(cache, force=True, **lean)
+    robots.build_robot(robots.ROBOT_DIR / "paper_two_link.urdf", cache, name="Paper", **lean)
+    robots.build_robot(robots.ROBOT_DIR / "ur5.urdf", cache, name="UR5", **lean)
     # the test robots of tests/test_model_structure.py (same names as its ROBOTS)
-    robots.build_robot(tree / "tests" / "robots" / "two_arms.urdf", cache, name="TwoArms", log=lambda *_: None)
-    robots.build_robot(tree / "tests" / "robots" / "spatial_branch.urdf", cache, name="Branch", log=lambda *_: None)
+    robots.build_robot(tree / "tests" / "robots" / "two_arms.urdf", cache, name="TwoArms", **lean)
+    robots.build_robot(tree / "tests" / "robots" / "spatial_branch.urdf", cache, name="Branch", **lean)
     return 0
 
 

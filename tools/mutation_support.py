@@ -33,7 +33,7 @@ def install(tree, cache, mutated):
     original_build_fmu, original_build_all = build.build_fmu, build.build_all
     mutated_path = (tree / mutated).resolve() if mutated else None
 
-    def compile_shim(workdir, model, guid=None):   # one shim for all, without the GUID check
+    def compile_shim(workdir, model, guid=None, script=None, runtime=None):   # one lean shim for all, no checks
         target = Path(workdir) / f"{model}.so"
         shutil.copyfile(cache / "shim.so", target)
         return target, None
@@ -58,19 +58,21 @@ def install(tree, cache, mutated):
         else:
             INVALID.append(f"{path.name} does not hold the mutated {mutated}")
 
+    # lean FMUs: the mutants are of the Python code, which runs the same in either form, and one
+    # shim serves every lean FMU (a self-contained FMU's shim names the libraries it carries)
     def build_fmu(model, build_dir=build.DEFAULT_BUILD_DIR, force=False, log=print, module=None,
-                  class_name=None, roots=(build.ROOT,)):
-        path = original_build_fmu(model, build_dir, force, log, module, class_name, roots)
+                  class_name=None, roots=(build.ROOT,), self_contained=True):
+        path = original_build_fmu(model, build_dir, force, log, module, class_name, roots, self_contained=False)
         check(Path(path), model, module or build.MODELS[model][0], tuple(Path(r) for r in roots))
         return path
 
-    def build_all(build_dir=build.DEFAULT_BUILD_DIR, force=False, models=None, log=print):
+    def build_all(build_dir=build.DEFAULT_BUILD_DIR, force=False, models=None, log=print, self_contained=True):
         build_dir = Path(build_dir)
         build_dir.mkdir(parents=True, exist_ok=True)
         for fmu in cache.glob("*.fmu"):
             if not (build_dir / fmu.name).exists():
                 shutil.copyfile(fmu, build_dir / fmu.name)
-        return original_build_all(build_dir, False, models, log)
+        return original_build_all(build_dir, False, models, log, self_contained=False)
 
     build._compile_shim = compile_shim
     build.build_fmu = build_fmu

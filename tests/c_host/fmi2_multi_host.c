@@ -1,0 +1,123 @@
+/*
+ * Several FMI 2.0 co-simulation FMUs in one C process (no Python in it but what the FMUs bring):
+ * every FMU is loaded, then every one instantiated, initialised and stepped (all inputs at their
+ * start values), one step of each in turn; the listed Real outputs of each are written at the end.
+ *
+ * usage: fmi2_multi_host STEPS STEP_SIZE UNZIPDIR MODEL_IDENTIFIER GUID VR[,VR...] [UNZIPDIR ...]
+ * Output: one line per FMU, "MODEL v1 v2 ..." (%.17g).  The FMUs' messages go to stderr.
+ * Exit code: 0 on success, 2 on a usage or load error, 3 when an FMU returns NULL or fmi2Error.
+ */
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#define MAX_FMUS 32
+#define MAX_VRS 64
+
+typedef struct {
+    const char *model;
+    fmi2Component c;
+    fmi2ValueReference vr[MAX_VRS];
+    size_t n_vr;
+    fmi2InstantiateTYPE *instantiate;
+    fmi2SetupExperimentTYPE *setup;
+    fmi2EnterInitializationModeTYPE *enter;
+    fmi2ExitInitializationModeTYPE *exit_init;
+    fmi2DoStepTYPE *step;
+    fmi2GetRealTYPE *get_real;
+    fmi2TerminateTYPE *terminate;
+    fmi2FreeInstanceTYPE *free_instance;
+} Fmu;
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                   fmi2String message, ...) {
+    va_list args;
+    (void)env;
+    fprintf(stderr, "[%s %d %s] ", name ? name : "", (int)status, category ? category : "");
+    va_start(args, message);
+    vfprintf(stderr, message, args);
+    va_end(args);
+    fprintf(stderr, "\n");
+}
+
+#define CHECK(call, what)                                                           \
+    do {                                                                            \
+        fmi2Status s_ = (call);                                                     \
+        if (s_ > fmi2Warning) {                                                     \
+            fprintf(stderr, "%s: %s failed with status %d\n", f->model, what, (int)s_); \
+            return 3;                                                               \
+        }                                                                           \
+    } while (0)
+
+int main(int argc, char **argv) {
+    static Fmu fmus[MAX_FMUS];
+    fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    char path[4200], resources[MAX_FMUS][4200];
+    size_t n = 0, i, k, steps;
+    double h;
+    if (argc < 7 || (argc - 3) % 4 != 0 || (size_t)(argc - 3) / 4 > MAX_FMUS) {
+        fprintf(stderr, "usage: %s STEPS STEP_SIZE UNZIPDIR MODEL_IDENTIFIER GUID VR[,VR...] ...\n", argv[0]);
+        return 2;
+    }
+    steps = (size_t)atol(argv[1]);
+    h = atof(argv[2]);
+    for (i = 3; i < (size_t)argc; i += 4, n++) {     /* load every FMU first */
+        Fmu *f = &fmus[n];
+        char *list = argv[i + 3], *item, *rest = NULL;
+        void *library;
+        snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[i], argv[i + 1]);
+        snprintf(resources[n], sizeof resources[n], "file://%s/resources", argv[i]);
+        if ((library = dlopen(path, RTLD_NOW | RTLD_LOCAL)) == NULL) {
+            fprintf(stderr, "dlopen failed: %s\n", dlerror());
+            return 2;
+        }
+        f->model = argv[i + 1];
+        f->instantiate = (fmi2InstantiateTYPE *)dlsym(library, "fmi2Instantiate");
+        f->setup = (fmi2SetupExperimentTYPE *)dlsym(library, "fmi2SetupExperiment");
+        f->enter = (fmi2EnterInitializationModeTYPE *)dlsym(library, "fmi2EnterInitializationMode");
+        f->exit_init = (fmi2ExitInitializationModeTYPE *)dlsym(library, "fmi2ExitInitializationMode");
+        f->step = (fmi2DoStepTYPE *)dlsym(library, "fmi2DoStep");
+        f->get_real = (fmi2GetRealTYPE *)dlsym(library, "fmi2GetReal");
+        f->terminate = (fmi2TerminateTYPE *)dlsym(library, "fmi2Terminate");
+        f->free_instance = (fmi2FreeInstanceTYPE *)dlsym(library, "fmi2FreeInstance");
+        if (!f->instantiate || !f->setup || !f->enter || !f->exit_init || !f->step || !f->get_real ||
+            !f->terminate || !f->free_instance) {
+            fprintf(stderr, "%s: missing FMI functions\n", path);
+            return 2;
+        }
+        for (item = strtok_r(list, ",", &rest); item != NULL && f->n_vr < MAX_VRS; item = strtok_r(NULL, ",", &rest))
+            f->vr[f->n_vr++] = (fmi2ValueReference)strtoul(item, NULL, 10);
+    }
+    for (i = 0; i < n; i++) {
+        Fmu *f = &fmus[i];
+        f->c = f->instantiate(f->model, fmi2CoSimulation, argv[3 + 4 * i + 2], resources[i], &callbacks, fmi2False,
+                              fmi2False);
+        if (f->c == NULL) {
+            fprintf(stderr, "%s: fmi2Instantiate returned NULL\n", f->model);
+            return 3;
+        }
+        CHECK(f->setup(f->c, fmi2False, 0.0, 0.0, fmi2False, 0.0), "fmi2SetupExperiment");
+        CHECK(f->enter(f->c), "fmi2EnterInitializationMode");
+        CHECK(f->exit_init(f->c), "fmi2ExitInitializationMode");
+    }
+    for (k = 0; k < steps; k++)
+        for (i = 0; i < n; i++) {
+            Fmu *f = &fmus[i];
+            CHECK(f->step(f->c, (double)k * h, h, fmi2True), "fmi2DoStep");
+        }
+    for (i = 0; i < n; i++) {
+        Fmu *f = &fmus[i];
+        double values[MAX_VRS];
+        CHECK(f->get_real(f->c, f->vr, f->n_vr, values), "fmi2GetReal");
+        printf("%s", f->model);
+        for (k = 0; k < f->n_vr; k++) printf(" %.17g", values[k]);
+        printf("\n");
+        CHECK(f->terminate(f->c), "fmi2Terminate");
+        f->free_instance(f->c);
+    }
+    return 0;
+}

@@ -574,6 +574,16 @@ def fmucheck_command(entry, platform=None):
             f" -s {_number(e.stop_time)}{inputs} -o {m}_cc.csv -e {m}_cc.log {m}.fmu")
 
 
+def _run_time_needs(md):
+    """What the FMU of model description ``md`` needs at run time, for its ReadMe.txt."""
+    if md.coSimulation is not None and not md.coSimulation.needsExecutionTool:
+        return ["Needs at run time: nothing but Linux x86-64 with a recent enough glibc; the FMU carries its own",
+                "CPython runtime (needsExecutionTool=\"false\"; the description above says which, and the glibc",
+                "it needs). No license check."]
+    return ["Needs at run time: a CPython 3 interpreter with a shared libpython (needsExecutionTool=\"true\");",
+            "the FMU's binary loads it (set ANSFTSMC_LIBPYTHON to choose one). No license check."]
+
+
 def readme_text(entry, tool, version, platform):
     from cosim.system import model_description
     md = model_description(entry.fmu)
@@ -582,8 +592,7 @@ def readme_text(entry, tool, version, platform):
              f"Model name: {md.modelName}", f"Description: {md.description or ''}",
              f"Generation tool: {md.generationTool or tool}", f"GUID: {md.guid}",
              "FMI version: 2.0", "FMI type: Co-Simulation", f"Platform: {platform}", "",
-             "Needs at run time: a CPython 3 interpreter with a shared libpython (needsExecutionTool=\"true\");",
-             "the FMU's binary loads it (set ANSFTSMC_LIBPYTHON to choose one). No license check.", "",
+             *_run_time_needs(md), "",
              f"Experiment ({m}_ref.opt): StartTime {_number(e.start_time)} s, StopTime {_number(e.stop_time)} s,"
              f" fixed communication step StepSize {_number(e.step_size)} s"
              + (" (a binary fraction: t_k = StartTime + k*StepSize is exact in floating point, whether an importer"

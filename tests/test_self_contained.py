@@ -327,3 +327,57 @@ def test_in_a_python_host_the_fmu_runs_in_the_hosts_interpreter(hosts, paper, ve
         in_python = [float(x) for x in done.stdout.split()[1:]]
         in_c = [float(x) for x in values(multi(hosts, [fmu]))[fmu.model]]
         assert in_python == in_c, (version, fmu.model)
+
+
+def test_build_writes_self_contained_fmus_and_lean_ones_with_lean(tmp_path):
+    for flags, needs_tool in (([], "false"), (["--lean"], "true")):
+        folder = tmp_path / ("lean" if flags else "default")
+        done = run([sys.executable, "-m", "cosim", "build", "-q", "--build-dir", folder, *flags], cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        for model in MODELS:
+            md = read_model_description(str(folder / f"{model}.fmu"))
+            assert md.coSimulation.needsExecutionTool == (needs_tool == "true"), (flags, model)
+            assert ("Self-contained: carries CPython" in md.description) == (not flags)
+
+
+def readelf(path, option):
+    return subprocess.run(["readelf", option, "-W", str(path)], capture_output=True, text=True, check=True).stdout
+
+
+@pytest.mark.skipif(shutil.which("readelf") is None, reason="binutils' readelf is the reference")
+def test_elf_reader_agrees_with_readelf(paper):
+    """ansftsmc.elf (needed libraries, soname, symbol versions) against binutils' readelf."""
+    for path in sorted((paper["TwoLinkArm"].folder / "binaries" / "linux64").glob("*.so*")):
+        soname, needed, versions = elf.read(path)
+        dynamic = readelf(path, "-d")
+        assert needed == re.findall(r"\(NEEDED\)\s+Shared library: \[([^\]]+)\]", dynamic), path.name
+        assert soname == (re.findall(r"\(SONAME\)\s+Library soname: \[([^\]]+)\]", dynamic) or [None])[0]
+        expected, library = {}, None
+        for line in readelf(path, "-V").split("Version needs section")[-1].splitlines():
+            match = re.search(r"File: (\S+)", line)
+            if match:
+                library = match.group(1)
+                expected[library] = set()
+            match = re.search(r"Name: (\S+)\s+Flags", line)
+            if match and library:
+                expected[library].add(match.group(1))
+        assert {k: set(v) for k, v in versions.items()} == expected, path.name
+
+
+def test_the_runtime_carries_the_import_closure(tmp_path):
+    """An import of the FMU's own code counts anywhere (also in a function); of the standard
+    library's, at module level only; a fallback in an ImportError handler only if what it replaces
+    is missing."""
+    from ansftsmc.runtime import closure
+
+    (tmp_path / "model.py").write_text(
+        "import pickle\n"
+        "try:\n    import json\nexcept ImportError:\n    import csv\n"
+        "try:\n    import no_such_module_here\nexcept ImportError:\n    import wave\n"
+        "def later():\n    import colorsys\n")
+    found = closure([tmp_path], ["model"])
+    assert {"pickle", "json", "wave", "colorsys", "encodings.utf_8"} <= set(found)
+    assert "csv" not in found                    # json is there
+    assert "doctest" not in found                # only pickle's _test() imports it
+    assert found["_pickle"][0] == "extension" and found["pickle"][0] == "pure"
+    assert "model" not in found and "no_such_module_here" not in found

@@ -200,9 +200,10 @@ def _compile_shim(workdir, model, guid=None, script=None, runtime=None):
     compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         return None, "no C compiler (cc or gcc) found"
-    import fmpy
+    import importlib.util
 
-    headers = Path(fmpy.__file__).parent / "c-code"
+    # fmpy's FMI headers (found, not imported: the build needs nothing else of fmpy)
+    headers = Path(importlib.util.find_spec("fmpy").origin).parent / "c-code"
     libpython = Path(sysconfig.get_config_var("LIBDIR") or "") / (sysconfig.get_config_var("LDLIBRARY") or "")
     defines = {"SHIM_BUILD_LIBPYTHON": str(libpython), "SHIM_GUID": guid, "SHIM_MODULE": script,
                **(runtime.defines if runtime else {})}

@@ -381,3 +381,55 @@ def test_the_runtime_carries_the_import_closure(tmp_path):
     assert "doctest" not in found                # only pickle's _test() imports it
     assert found["_pickle"][0] == "extension" and found["pickle"][0] == "pure"
     assert "model" not in found and "no_such_module_here" not in found
+
+
+def build_with(python, model, folder, module=None, class_name=None, roots=(ROOT,)):
+    """Build ``model`` self-contained with another CPython (``python``), which imports pythonfmu and
+    fmpy's headers from this environment (pure Python) and the project from ROOT."""
+    import importlib.util
+
+    packages = folder / "packages"
+    packages.mkdir(parents=True, exist_ok=True)
+    for name in ("pythonfmu", "fmpy"):
+        (packages / name).symlink_to(Path(importlib.util.find_spec(name).origin).parent)
+    code = (f"from ansftsmc.build import build_fmu; build_fmu({model!r}, {str(folder)!r}, module={module!r},"
+            f" class_name={class_name!r}, roots={tuple(map(str, roots))!r}, log=lambda *_: None)")
+    done = run([python, "-I", "-c", f"import sys; sys.path[:0] = [{str(packages)!r}, {str(ROOT)!r}]; {code}"])
+    assert done.returncode == 0, done.stderr[-3000:]
+    return folder / f"{model}.fmu"
+
+
+def test_fmus_of_two_cpython_versions_in_one_process(hosts, paper, tmp_path):
+    """Runtimes of CPython 3.11 and 3.12 in one process without Python: the first FMU's starts; the
+    other FMU's code runs in it (either order) -- and, when a module it needs is not in the running
+    runtime, it gets a message naming it, not a crash."""
+    pyenv = Path(os.environ.get("PYENV_ROOT", Path.home() / ".pyenv")) / "versions"
+    other = [p for p in sorted(pyenv.glob("3.*/bin/python3.*")) if re.fullmatch(r"python3\.\d+", p.name)
+             and p.name != f"python3.{sys.version_info[1]}" and int(p.name.split(".")[1]) >= 11]
+    assert other, f"a second CPython >= 3.11 with a shared libpython is needed under {pyenv}"
+    python = other[0]
+    arm = Unzipped(build_with(python, "TwoLinkArm", tmp_path / "other"), tmp_path / "other_unzipped")
+    assert f"carries CPython {python.name[6:]}" in arm.md.description
+    mine = paper["TwoLinkArm"]
+    alone = values(multi(hosts, [mine]))["TwoLinkArm"]
+    for order in ([mine, arm], [arm, mine]):
+        assert [line.split()[1:] for line in values_lines(multi(hosts, order))] == [alone, alone]
+    models = Path(__file__).resolve().parent / "models"
+    wave = Unzipped(build_with(python, "WaveModel", tmp_path / "wave", module="wave_model", class_name="WaveModel",
+                               roots=(models, ROOT)), tmp_path / "wave_unzipped")
+    assert values(multi(hosts, [wave]))["WaveModel"] == ["1"]      # alone, its own runtime has wave
+    done = multi(hosts, [mine, wave])                                # in this CPython's runtime: no wave
+    assert done.returncode == 3, done.stderr
+    assert "ModuleNotFoundError: No module named 'wave'" in done.stderr and "cannot be imported" in done.stderr
+
+
+def test_a_second_fmu_of_the_same_cpython_adds_what_its_runtime_carries(hosts, paper, tmp_path):
+    """The first FMU's runtime lacks the wave module; a second FMU of the same CPython that carries
+    it adds its standard library to the running interpreter's path, and runs."""
+    models = Path(__file__).resolve().parent / "models"
+    wave = Unzipped(build_fmu("WaveModel", tmp_path / "wave", module="wave_model", class_name="WaveModel",
+                              roots=(models, ROOT), log=lambda *_: None), tmp_path / "wave_unzipped")
+    assert not list((paper["TwoLinkArm"].folder / "resources").rglob("wave.pyc"))
+    assert list((wave.folder / "resources").rglob("wave.pyc"))
+    together = values(multi(hosts, [paper["TwoLinkArm"], wave]))
+    assert together["WaveModel"] == ["1"]

@@ -35,7 +35,8 @@ RUNTIME_PACKAGES = ("fmu_common", "fmu_plant", "fmu_controller", "fmu_trajectory
 SHIM_FOLDER = Path(__file__).resolve().parent / "shim"
 SHIM_SOURCES = tuple(sorted(SHIM_FOLDER.glob("*.c")))
 #: what else an FMU's bytes depend on besides its model's sources
-BUILD_FILES = tuple(sorted(SHIM_FOLDER.glob("*.[ch]"))) + tuple(
+COORDINATOR_SOURCE = SHIM_FOLDER / "coordinator" / "coordinator.c"
+BUILD_FILES = tuple(sorted(SHIM_FOLDER.glob("*.[ch]"))) + (COORDINATOR_SOURCE,) + tuple(
     Path(__file__).resolve().parent / name for name in ("build.py", "runtime.py", "elf.py"))
 DEFAULT_BUILD_DIR = Path("build") / "fmus"
 
@@ -217,6 +218,13 @@ def _compile_shim(workdir, model, guid=None, script=None, runtime=None):
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
         return None, f"the shim did not compile:\n{result.stderr}"
+    # the process-wide record every shim shares (shim/coordinator/coordinator.c), beside it
+    coordinator = workdir / "libansftsmc_coordinator.so"
+    result = subprocess.run([compiler, "-shared", "-fPIC", "-O2", "-Wall", "-fvisibility=hidden", "-o",
+                             str(coordinator), str(COORDINATOR_SOURCE), "-Wl,--no-as-needed", "-l:libpthread.so.0"],
+                            capture_output=True, text=True)
+    if result.returncode != 0:
+        return None, f"the shim's coordinator did not compile:\n{result.stderr}"
     return output, None
 
 
@@ -275,6 +283,8 @@ def _rewrite_zip(built, destination, shim, runtime=None):
             if name.startswith("binaries/linux64/") and name.endswith(".so"):
                 entries[inner] = entries.pop(name)
         entries[f"binaries/linux64/{Path(shim).name}"] = Path(shim).read_bytes()
+        coordinator = Path(shim).with_name("libansftsmc_coordinator.so")
+        entries[f"binaries/linux64/{coordinator.name}"] = coordinator.read_bytes()
     if runtime is not None:
         entries = {name: data for name, data in entries.items() if not name.startswith("binaries/win")}
         entries.update(runtime.files)

@@ -37,11 +37,17 @@ def namespaces_available():
     return None if probe.returncode == 0 else f"unshare --mount failed: {probe.stderr.decode().strip()}"
 
 
-def without_python(command, keep=()):
-    """``command`` wrapped to run with every Python of this machine hidden (but the paths in ``keep``)."""
+def without_python(command, keep=(), remove=()):
+    """``command`` wrapped to run with every Python of this machine hidden (but the paths in ``keep``),
+    and the entries ``remove`` (a symbolic link, say, which a bind mount would follow) gone from their
+    folders (an overlay with a whiteout over each folder)."""
     folders, files = python_installations()
     keep = {Path(os.path.realpath(k)) for k in keep}
     lines = ["set -e"]
+    for entry in map(Path, remove):
+        lines += ['layer=$(mktemp -d)', 'mkdir "$layer/upper" "$layer/work"', f'mknod "$layer/upper/{entry.name}" c 0 0',
+                  f"mount -t overlay overlay -o lowerdir='{entry.parent}',upperdir=\"$layer/upper\","
+                  f"workdir=\"$layer/work\" '{entry.parent}'"]
     lines += [f"mount -t tmpfs none '{f}'" for f in folders if f not in keep]
     lines += [f"mount --bind /dev/null '{f}'" for f in files if f not in keep]
     lines.append('exec "$@"')

@@ -38,7 +38,7 @@ def hosts(tmp_path_factory):
     folder = tmp_path_factory.mktemp("hosts")
     assert namespaces_available() is None, namespaces_available()
     return {"csv": compile_c(C_HOST / "fmi2_csv_host.c", folder / "fmi2_csv_host"),
-            "multi": compile_c(C_HOST / "fmi2_multi_host.c", folder / "fmi2_multi_host")}
+            "multi": compile_c(C_HOST / "fmi2_multi_host.c", folder / "fmi2_multi_host", "-lpthread")}
 
 
 class Unzipped:
@@ -277,9 +277,13 @@ def test_a_lean_fmu_finds_the_distributions_python(hosts, paper_lean, tmp_path):
     assert debian.is_file() and Path("/usr/bin/python3.11").is_file(), \
         "Debian's python3.11 and libpython3.11 are needed (apt-get install python3.11 libpython3.11; .ci/run does)"
     keep = [debian, Path("/usr/bin/python3.11"), Path("/usr/lib/python3.11")]
+    dev = [Path("/usr/lib/x86_64-linux-gnu/libpython3.11.so")]   # (a link to the kept library: removed)
     fmu = paper_lean["TwoLinkArm"]
     env = {"PATH": "/usr/bin:/bin"}
-    done = run(without_python([hosts["multi"], 10, 1e-3, *fmu.multi_args()], keep=keep), env=env)
+    probe = run(without_python(["sh", "-c", f"test -e {dev[0]} && echo present; test -s {debian} && echo kept"],
+                               keep=keep, remove=dev))
+    assert probe.stdout.split() == ["kept"], probe.stdout + probe.stderr
+    done = run(without_python([hosts["multi"], 10, 1e-3, *fmu.multi_args()], keep=keep, remove=dev), env=env)
     assert done.returncode == 0, done.stderr
     done = run(without_python([hosts["multi"], 10, 1e-3, *fmu.multi_args()]), env=env)
     assert done.returncode == 3 and "apt install libpython3.X" in done.stderr, done.stderr
@@ -433,3 +437,60 @@ def test_a_second_fmu_of_the_same_cpython_adds_what_its_runtime_carries(hosts, p
     assert list((wave.folder / "resources").rglob("wave.pyc"))
     together = values(multi(hosts, [paper["TwoLinkArm"], wave]))
     assert together["WaveModel"] == ["1"]
+
+
+def multi_args(fmus):
+    return [a for f in fmus for a in f.multi_args()]
+
+
+def test_fmus_set_up_at_once_on_several_threads_share_one_runtime(hosts, paper):
+    """Three different FMUs instantiated at the same moment on three threads of a process without
+    Python: one runtime starts (the process's coordinator), every FMU uses it (before it, 13 of 16
+    such runs crashed: two libpythons, or one started twice)."""
+    fmus = [paper["TwoLinkArm"], paper["NSFTSMC"], paper["ANSFTSMC"]]
+    expected = values(multi(hosts, fmus))
+    for _ in range(12):
+        done = run(without_python([hosts["multi"], "-p", STEPS, 1e-3, *multi_args(fmus)]))
+        assert values(done) == expected
+
+
+def test_a_runtime_that_cannot_start_says_why_and_stays_failed_for_every_fmu(hosts, paper, tmp_path):
+    broken = shutil.copytree(paper["TwoLinkArm"].folder, tmp_path / "broken")
+    shutil.rmtree(next((broken / "resources" / "runtime").glob("python3.*")) / "encodings")
+    fmu = Unzipped.__new__(Unzipped)
+    fmu.__dict__.update(paper["TwoLinkArm"].__dict__, folder=broken)
+    done = run(without_python([hosts["multi"], "-k", 10, 1e-3, *multi_args([fmu, paper["NSFTSMC"]])]))
+    assert done.returncode == 3, done.stderr
+    assert "starting this FMU's CPython" in done.stderr and "codec of the filesystem encoding" in done.stderr
+    assert "runtime of another FMU of this process failed to start" in done.stderr, done.stderr
+    assert done.stdout == ""
+
+
+@pytest.mark.parametrize("name", ["Müller ü", b"caf\xe9"], ids=["utf-8", "latin-1 bytes"])
+def test_an_fmu_in_a_folder_with_any_name_in_the_c_locale(hosts, paper, tmp_path, name):
+    """The runtime reads its folders in UTF-8 mode, whatever the locale; a folder whose name is not
+    UTF-8 (which pythonfmu cannot put on sys.path) is refused with a message."""
+    folder = os.path.join(os.fsencode(tmp_path), name if isinstance(name, bytes) else name.encode())
+    fmu = Unzipped.__new__(Unzipped)
+    fmu.__dict__.update(paper["TwoLinkArm"].__dict__)
+    shutil.copytree(paper["TwoLinkArm"].folder, os.fsdecode(folder))
+    fmu.folder = os.fsdecode(folder)
+    done = subprocess.run(without_python([hosts["multi"], STEPS, 1e-3, *fmu.multi_args()]),   # (str: fsencoded back)
+                          capture_output=True, env={"PATH": "/usr/bin:/bin", "LC_ALL": "C"}, timeout=300)
+    if isinstance(name, bytes):
+        assert done.returncode == 3 and b"is not named in UTF-8, which pythonfmu cannot read" in done.stderr
+        return
+    assert done.returncode == 0, done.stderr.decode(errors="replace")
+    assert done.stdout.decode().split()[1:] == values(multi(hosts, [paper["TwoLinkArm"]]))["TwoLinkArm"]
+
+
+def test_a_model_that_raises_at_import_is_refused_with_its_exception(hosts, tmp_path):
+    models = Path(__file__).resolve().parent / "models"
+    fmu = Unzipped(build_fmu("ImportError_", tmp_path / "fmu", module="import_error_model", class_name="ImportError_",
+                             roots=(models, ROOT), log=lambda *_: None), tmp_path / "unzipped")
+    assert values(multi(hosts, [fmu]))["ImportError_"] == ["1"]
+    next((fmu.folder / "resources").glob("_ansftsmc_ImportError__*")).joinpath("raise_at_import").touch()
+    done = multi(hosts, [fmu])
+    assert done.returncode == 3, done.stderr
+    assert "[ImportError_ 3 logStatusError] fmi2Instantiate: the model's module" in done.stderr, done.stderr
+    assert "cannot be imported" in done.stderr and "RuntimeError: this model refuses to be imported" in done.stderr

@@ -36,6 +36,7 @@ def install(tree, cache, mutated):
     def compile_shim(workdir, model, guid=None, script=None, runtime=None):   # one lean shim for all, no checks
         target = Path(workdir) / f"{model}.so"
         shutil.copyfile(cache / "shim.so", target)
+        shutil.copyfile(cache / "libansftsmc_coordinator.so", Path(workdir) / "libansftsmc_coordinator.so")
         return target, None
 
     def check(path, model, module, roots):

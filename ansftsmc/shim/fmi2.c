@@ -1,7 +1,6 @@
 /* The FMI 2.0 functions: each checks its instance, then forwards to pythonfmu's library. */
 #include "shim.h"
 
-static pthread_once_t load_once = PTHREAD_ONCE_INIT;
 
 /* the live Shim of c, ready for a call into pythonfmu; NULL: refuse the call with fmi2Error */
 static Shim *enter(fmi2Component c, const char *function) {
@@ -40,21 +39,17 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     char *key, location[4200], path[4096], why[1024];
     const char *bad;
     fmi2Component handle;
-    if (__atomic_load_n(&unloaded, __ATOMIC_ACQUIRE)) return NULL;
-    pthread_once(&load_once, load);
-    if (lib.handle == NULL) {
-        if (functions && functions->logger)
+    if (__atomic_load_n(&unloaded, __ATOMIC_ACQUIRE) || functions == NULL) return NULL;
+    bad = bad_arguments(instanceName, fmuType, fmuGUID, fmuResourceLocation, location, sizeof location, path,
+                        sizeof path, why, sizeof why);
+    if (bad == NULL && !ensure_loaded(path)) {
+        if (functions->logger)
             functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal",
                               "%s", lib.error);
         return NULL;
     }
-    if (functions == NULL) return NULL;
-    bad = bad_arguments(instanceName, fmuType, fmuGUID, fmuResourceLocation, location, sizeof location, path,
-                        sizeof path, why, sizeof why);
-    if (bad == NULL && lib.own_runtime && !__atomic_load_n(&python_seen, __ATOMIC_RELAXED))
-        bad = runtime_start(path, why, sizeof why) ? NULL : why;   /* (once: Python is then seen) */
-    else if (bad == NULL && runtime_bundled() && python_running())
-        bad = runtime_add_paths(path, why, sizeof why) ? NULL : why;
+    if (bad == NULL && runtime_bundled() && !lib.own_runtime && python_running())
+        bad = runtime_add_paths(path, why, sizeof why) ? NULL : why;   /* another FMU's runtime, or the host's */
     if (bad != NULL) {
         if (functions->logger)
             functions->logger(functions->componentEnvironment, instanceName ? instanceName : "", fmi2Error,

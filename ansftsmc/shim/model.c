@@ -1,9 +1,10 @@
 /*
  * The model's module (SHIM_MODULE, the pythonfmu script in resources/), imported by the shim
- * before pythonfmu's fmi2Instantiate: pythonfmu 0.7 dereferences NULL (a segfault of the host)
- * when the import fails -- a module missing from the Python that runs it (a lean FMU in another
- * FMU's runtime, a runtime of another version), a syntax that Python does not know, a model that
- * raises at import.  The shim reports the exception instead.  pythonfmu's own import then finds
+ * before pythonfmu's fmi2Instantiate, so that a failed import -- a module missing from the Python
+ * that runs it (a lean FMU in another FMU's runtime, a runtime of another CPython version), a
+ * syntax that Python does not know, a model that raises at import -- is reported with its
+ * exception: pythonfmu 0.7 logs only "[ctor] findClass" as fmi2Fatal (its import error handling
+ * has also been seen to crash hosts: earlier sessions' notes).  pythonfmu's own import then finds
  * the module in sys.modules.  Only with Python running: a lean FMU's first instance in a process
  * without Python is imported by pythonfmu, which starts Python.
  */
@@ -38,27 +39,32 @@ static void describe_exception(char *text, size_t size) {
 }
 
 int import_model(const char *resources, char *why, size_t why_size) {
-    void *sys, *path, *done, *module = NULL;
+    void *sys, *path, *folder = NULL, *done = NULL, *module = NULL;
     char error[2048] = "";
     int gil, ok;
     if (!python_running() || !py.Import_ImportModule || !py.Err_Fetch || !py.Object_Str || !py.Object_GetAttrString ||
-        !py.Unicode_AsUTF8 || !py.Object_CallMethod)
+        !py.Unicode_AsUTF8 || !py.Object_CallMethod || !py.Unicode_DecodeFSDefault)
         return 1;
     gil = py.GILState_Ensure();
     sys = py.Import_ImportModule("sys");
     path = sys != NULL ? py.Object_GetAttrString(sys, "path") : NULL;
-    /* on sys.path during the import only: pythonfmu puts it there itself */
-    done = path != NULL ? py.Object_CallMethod(path, "insert", "is", 0, resources) : NULL;
+    /* the folder as the file system names it (any bytes); on sys.path during the import only:
+       pythonfmu puts it there itself */
+    if (path != NULL) folder = py.Unicode_DecodeFSDefault(resources);
+    if (folder != NULL) done = py.Object_CallMethod(path, "insert", "iO", 0, folder);
     if (done != NULL) {
         py.DecRef(done);
         module = py.Import_ImportModule(SHIM_MODULE);
         if (module == NULL) describe_exception(error, sizeof error);
-        done = py.Object_CallMethod(path, "remove", "s", resources);
+        done = py.Object_CallMethod(path, "remove", "O", folder);
         if (done != NULL) py.DecRef(done);
+    } else {
+        describe_exception(error, sizeof error);   /* (no sys.path to put it on) */
     }
     py.Err_Clear();
     ok = module != NULL;
     if (module != NULL) py.DecRef(module);
+    if (folder != NULL) py.DecRef(folder);
     if (path != NULL) py.DecRef(path);
     if (sys != NULL) py.DecRef(sys);
     if (!ok) {

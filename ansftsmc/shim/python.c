@@ -71,16 +71,25 @@ static void *libpython_of_path_python3(void) {
     return python;
 }
 
-void load(void) {
+/* Decide where Python comes from, with the process's coordinator held (see ensure_loaded):
+   the host's, another FMU's runtime, this FMU's runtime (started here), or a libpython found. */
+static void load(Coordinator *coordinator, const char *resources) {
     Dl_info info;
     char path[4096];
     char *slash;
     void *python = RTLD_DEFAULT;
     int (*host_running)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
 
+    if (coordinator->state == COORDINATOR_FAILED) {
+        /* its libpython is loaded and half-initialised: nothing can start it again */
+        snprintf(lib.error, sizeof lib.error, "the CPython %s runtime of another FMU of this process failed to start"
+                 " (%.3000s); no FMU can start Python in this process any more", coordinator->runtime,
+                 coordinator->error);
+        return;
+    }
     lib.host_python = host_running != NULL && host_running();
     if (host_running == NULL && runtime_bundled()) {
-        /* no Python in the process: this FMU's own, started in fmi2Instantiate (runtime.c) */
+        /* no Python in the process: this FMU's own, started below (runtime.c) */
         if ((python = runtime_open(lib.error, sizeof lib.error)) == NULL) return;
         lib.host_python = 1;   /* pythonfmu's PyState finds it running and does not own it */
         lib.own_runtime = 1;
@@ -123,13 +132,13 @@ void load(void) {
     PYTHON(Object_CallMethod, "PyObject_CallMethod");
     PYTHON(Err_Fetch, "PyErr_Fetch");
     PYTHON(GetVersion, "Py_GetVersion");
+    PYTHON(Unicode_DecodeFSDefault, "PyUnicode_DecodeFSDefault");
 #undef PYTHON
     if (!py.IsInitialized || !py.GILState_Ensure || !py.GILState_Release || !py.GILState_GetThisThreadState ||
         !py.Eval_SaveThread || !py.Eval_RestoreThread || !py.ThreadState_Clear || !py.ThreadState_Delete) {
         snprintf(lib.error, sizeof lib.error, "the loaded libpython lacks the Python C API functions the shim uses");
         return;
     }
-    __atomic_store_n(&python_seen, py.IsInitialized(), __ATOMIC_RELAXED);
     logging_init();
     thread_states_init();
     gate_init();
@@ -158,6 +167,54 @@ void load(void) {
     snprintf(lib.path, sizeof lib.path, "%s", path);
     lib.finalize = (void (*)(void))dlsym(lib.handle, "finalizePythonInterpreter");
     if (lib.finalize != NULL) atexit(release_at_exit);
+    if (lib.own_runtime && !runtime_start(resources, lib.error, sizeof lib.error)) {
+        coordinator->state = COORDINATOR_FAILED;
+        snprintf(coordinator->runtime, sizeof coordinator->runtime, "%s", runtime_version());
+        snprintf(coordinator->error, sizeof coordinator->error, "%.4000s", lib.error);
+        lib.handle = NULL;   /* (pythonfmu's library stays loaded: nothing of it ran) */
+        return;
+    }
+    if (lib.own_runtime) {
+        coordinator->state = COORDINATOR_RUNTIME;
+        snprintf(coordinator->runtime, sizeof coordinator->runtime, "%s", runtime_version());
+    }
+    __atomic_store_n(&python_seen, py.IsInitialized(), __ATOMIC_RELAXED);
+}
+
+static Coordinator fallback = {COORDINATOR_MAGIC, PTHREAD_MUTEX_INITIALIZER, COORDINATOR_NOTHING, "", ""};
+
+/* The process's coordinator: the first libansftsmc_coordinator.so loaded with RTLD_GLOBAL (this
+   FMU's, or an earlier one's); this shim's own record if the library is missing. */
+static Coordinator *find_coordinator(void) {
+    Dl_info info;
+    char path[4400];
+    const char *slash;
+    Coordinator *found;
+    if (dladdr((void *)&find_coordinator, &info) && info.dli_fname != NULL &&
+        (slash = strrchr(info.dli_fname, '/')) != NULL) {
+        snprintf(path, sizeof path, "%.*s/%s", (int)(slash - info.dli_fname), info.dli_fname, COORDINATOR_LIBRARY);
+        dlopen(path, RTLD_NOW | RTLD_GLOBAL);   /* kept loaded: the record must outlive this shim */
+    }
+    found = (Coordinator *)dlsym(RTLD_DEFAULT, COORDINATOR_SYMBOL);
+    return found != NULL && found->magic == COORDINATOR_MAGIC ? found : &fallback;
+}
+
+/* Load libpython and pythonfmu's library once per shim (the first fmi2Instantiate with good
+   arguments: a self-contained FMU's runtime needs its resources folder); 0: lib.error says why. */
+int ensure_loaded(const char *resources) {
+    static pthread_mutex_t once = PTHREAD_MUTEX_INITIALIZER;
+    static int done = 0;
+    Coordinator *coordinator;
+    pthread_mutex_lock(&once);
+    if (!done) {
+        coordinator = find_coordinator();
+        pthread_mutex_lock(&coordinator->mutex);   /* no GIL is taken while it is held */
+        load(coordinator, resources);
+        pthread_mutex_unlock(&coordinator->mutex);
+        done = 1;
+    }
+    pthread_mutex_unlock(&once);
+    return lib.handle != NULL;
 }
 
 /* When the host unloads this shim, unload pythonfmu's library too, as the host would without it. */

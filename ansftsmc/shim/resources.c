@@ -41,6 +41,25 @@ static int is_resources_folder(const char *path) {
     return 1;
 }
 
+/* ``text`` is valid UTF-8 (no overlong forms, no surrogates, at most U+10FFFF) */
+static int is_utf8(const char *text) {
+    const unsigned char *s = (const unsigned char *)text;
+    while (*s) {
+        unsigned c = *s, n = c < 0x80 ? 0 : (c & 0xE0) == 0xC0 ? 1 : (c & 0xF0) == 0xE0 ? 2 : (c & 0xF8) == 0xF0 ? 3 : 9;
+        unsigned code = n == 0 ? c : n == 1 ? c & 0x1F : n == 2 ? c & 0x0F : c & 0x07, i;
+        if (n == 9) return 0;
+        for (i = 1; i <= n; i++) {
+            if ((s[i] & 0xC0) != 0x80) return 0;
+            code = (code << 6) | (s[i] & 0x3F);
+        }
+        if ((n == 1 && code < 0x80) || (n == 2 && code < 0x800) || (n == 3 && code < 0x10000) || code > 0x10FFFF ||
+            (code >= 0xD800 && code <= 0xDFFF))
+            return 0;
+        s += n + 1;
+    }
+    return 1;
+}
+
 /* ``from`` to ``to`` (of size ``size``), every %XX decoded if ``decode`` (a '%' not followed by two
    hex digits is kept: a host that encoded the spaces only), trailing slashes dropped; 0 if an
    escape decodes to NUL or the path is too long */
@@ -97,6 +116,11 @@ static int resources_folder(const char *uri, char *path, size_t size, char *why,
         if (!copy_path(p, path, size, 1)) copy_path(p, path, size, 0);
         snprintf(why, why_size, "fmuResourceLocation \"%.300s\": %.300s is not this FMU's resources folder (no"
                  " slavemodule.txt naming its model script, or no script)", uri, path);
+        return 0;
+    }
+    if (!is_utf8(path)) {   /* pythonfmu puts it on sys.path with PyUnicode_FromString (strict UTF-8) */
+        snprintf(why, why_size, "the resources folder \"%.300s\" is not named in UTF-8, which pythonfmu cannot read;"
+                 " extract the FMU to a folder with a UTF-8 (or ASCII) name", path);
         return 0;
     }
     if (strstr(path, "%20") != NULL) {  /* pythonfmu would read it as a space */

@@ -21,6 +21,7 @@
 #ifndef SHIM_RUNTIME
 
 int runtime_bundled(void) { return 0; }
+const char *runtime_version(void) { return ""; }
 void *runtime_open(char *why, size_t why_size) {
     (void)why, (void)why_size;
     return NULL;
@@ -50,9 +51,9 @@ int runtime_add_paths(const char *resources, char *why, size_t why_size) {
 
 static char binaries[4096];   /* this shim's folder */
 static int started = 0;       /* this copy of the shim started the interpreter */
-static pthread_mutex_t start_lock = PTHREAD_MUTEX_INITIALIZER;
 
 int runtime_bundled(void) { return 1; }
+const char *runtime_version(void) { return SHIM_RUNTIME; }
 
 /* "2.35" -> 2035 */
 static long version_number(const char *text) {
@@ -89,7 +90,8 @@ void *runtime_open(char *why, size_t why_size) {
     if (!find_binaries(why, why_size)) return NULL;
     for (name = strtok_r(names, ":", &rest); name != NULL; name = strtok_r(NULL, ":", &rest)) {
         snprintf(path, sizeof path, "%s/%s", binaries, name);
-        if (dlopen(path, RTLD_NOW | RTLD_GLOBAL) == NULL) {
+        /* local: the extension modules that need it find it loaded by its soname */
+        if (dlopen(path, RTLD_NOW | RTLD_LOCAL) == NULL) {
             snprintf(why, why_size, "cannot load %s, which this FMU's CPython " SHIM_RUNTIME " needs: %s", path,
                      dlerror());
             return NULL;
@@ -183,16 +185,11 @@ static int start(const char *resources, char *why, size_t why_size) {
     return 1;
 }
 
+/* called once, by load() with the process's coordinator held */
 int runtime_start(const char *resources, char *why, size_t why_size) {
-    int ok = 1;
-    pthread_mutex_lock(&start_lock);
-    if (!started && !py.IsInitialized()) {
-        ok = start(resources, why, why_size);
-        started = ok;
-        if (ok) __atomic_store_n(&python_seen, 1, __ATOMIC_RELAXED);
-    }
-    pthread_mutex_unlock(&start_lock);
-    return ok;
+    if (started || py.IsInitialized()) return 1;
+    started = start(resources, why, why_size);
+    return started;
 }
 
 /* with the interpreter of another FMU's runtime running: its CPython version, or NULL */
@@ -203,7 +200,7 @@ static int same_version(const char *running) {
 }
 
 int runtime_add_paths(const char *resources, char *why, size_t why_size) {
-    API(PySys_GetObject); API(PyUnicode_AsUTF8); API(PyUnicode_FromString); API(PyList_Append);
+    API(PySys_GetObject); API(PyUnicode_AsUTF8); API(PyUnicode_DecodeFSDefault); API(PyList_Append);
     API(PySequence_Contains); API(Py_DecRef);
     char stdlib[4400], dynload[4400];
     const char *folders[2] = {stdlib, dynload};
@@ -211,7 +208,7 @@ int runtime_add_paths(const char *resources, char *why, size_t why_size) {
     const char *running;
     int gil, i;
     (void)why, (void)why_size;
-    if (started || !PySys_GetObject_ || !PyUnicode_AsUTF8_ || !PyUnicode_FromString_ || !PyList_Append_ ||
+    if (started || !PySys_GetObject_ || !PyUnicode_AsUTF8_ || !PyUnicode_DecodeFSDefault_ || !PyList_Append_ ||
         !PySequence_Contains_ || !Py_DecRef_)
         return 1;
     gil = py.GILState_Ensure();
@@ -221,7 +218,7 @@ int runtime_add_paths(const char *resources, char *why, size_t why_size) {
     if (running != NULL && same_version(running) && path != NULL) {
         stdlib_folders(resources, stdlib, dynload, sizeof stdlib);
         for (i = 0; i < 2; i++) {
-            PyObject *folder = PyUnicode_FromString_(folders[i]);
+            PyObject *folder = PyUnicode_DecodeFSDefault_(folders[i]);
             if (folder != NULL && PySequence_Contains_(path, folder) == 0) PyList_Append_(path, folder);
             if (folder != NULL) Py_DecRef_(folder);
         }

@@ -72,6 +72,7 @@
 #include <sys/mman.h>
 #include <time.h>
 
+#include "coordinator.h"
 #include "fmi2Functions.h"
 
 
@@ -173,6 +174,7 @@ typedef struct PythonApi {
     void (*Err_Clear)(void);
     void (*Err_Fetch)(void **, void **, void **);
     const char *(*GetVersion)(void);
+    void *(*Unicode_DecodeFSDefault)(const char *);
 } PythonApi;
 extern PythonApi py;
 #define PYGILSTATE_UNLOCKED 1 /* enum {PyGILState_LOCKED, PyGILState_UNLOCKED} of pystate.h */
@@ -180,7 +182,7 @@ extern PythonApi py;
 /* python.c: loading libpython and pythonfmu's library, and unloading them */
 extern int unloaded;          /* set by unload(): every call is refused from then on */
 extern int python_seen;       /* Python was running once: if it no longer is, it was finalised */
-void load(void);
+int ensure_loaded(const char *resources);
 int python_running(void);
 
 /* handles.c: the handles the host holds, and the pool of freed instances */
@@ -219,6 +221,7 @@ const char *bad_arguments(fmi2String instanceName, fmi2Type fmuType, fmi2String 
 
 /* runtime.c: the FMU's own CPython, in a process without Python (self-contained FMUs) */
 int runtime_bundled(void);
+const char *runtime_version(void);
 void *runtime_open(char *why, size_t why_size);
 int runtime_start(const char *resources, char *why, size_t why_size);
 int runtime_add_paths(const char *resources, char *why, size_t why_size);

@@ -11,6 +11,8 @@
  *   gate.c       one host thread at a time into Python (job 11)
  *   logging.c    the host's logger and the status of a call (jobs 3, 4)
  *   resources.c  fmi2Instantiate's arguments and the resource URI (job 9)
+ *   coordinator/coordinator.c  libansftsmc_coordinator.so, beside the shim: the record of who
+ *                provides Python, one per process (job 12)
  *
  * Why: pythonfmu's Linux binary does not link libpython, so a C host (fmusim,
  * the FMI Compliance Checker, OMSimulator, ...) fails with "undefined symbol:
@@ -18,9 +20,10 @@
  * every Python exception as fmi2Fatal, although a rejected parameter affects
  * one instance only.  This shim, built as binaries/linux64/<modelIdentifier>.so:
  *
- *   1. loads libpython with RTLD_GLOBAL unless the host already has Python:
- *      first $ANSFTSMC_LIBPYTHON, then the interpreter the FMU was built with
- *      (SHIM_BUILD_LIBPYTHON), then the python3 found on PATH;
+ *   1. loads libpython with RTLD_GLOBAL unless the process already has Python (the
+ *      host's, or another FMU's runtime): a self-contained FMU its own (job 12); a
+ *      lean one first $ANSFTSMC_LIBPYTHON, then the interpreter the FMU was built
+ *      with (SHIM_BUILD_LIBPYTHON), then the python3 found on PATH;
  *   2. loads libpythonfmu-export.so from its own directory and forwards every
  *      fmi2 call to it;
  *   3. turns fmi2Fatal into fmi2Error when the model logged the error itself
@@ -56,6 +59,11 @@
  *      FMU of the process, at which the others spin briefly before they sleep, so
  *      that a host stepping several FMUs on several threads at once hands the GIL
  *      over without a futex wake-up and a sleep per call -- see "The gate".
+ *  12. in a self-contained FMU (SHIM_RUNTIME), starts the CPython the FMU carries,
+ *      isolated from the host's environment, in a process without Python, once for
+ *      all FMUs of the process (the coordinator) -- see runtime.c;
+ *  13. imports the model's module before pythonfmu does, so that an import that
+ *      fails is reported with its exception -- see model.c.
  */
 #ifndef ANSFTSMC_SHIM_H
 #define ANSFTSMC_SHIM_H

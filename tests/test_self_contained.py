@@ -241,7 +241,7 @@ def test_a_glibc_too_old_gets_a_message_not_a_crash(paper, tmp_path):
     shutil.copytree(fmu.folder, work / "fmu")
     chroot = ["chroot", root]
     done = run([*chroot, "gcc", "-O1", "-o", "/tmp/ansftsmc_test/host", "/tmp/ansftsmc_test/fmi2_multi_host.c",
-                "-I/tmp/ansftsmc_test/include", "-ldl"])
+                "-I/tmp/ansftsmc_test/include", "-ldl", "-lpthread"])
     assert done.returncode == 0, done.stderr
     done = run([*chroot, "/tmp/ansftsmc_test/host", 10, 1e-3, "/tmp/ansftsmc_test/fmu", fmu.model, fmu.guid, "4"])
     have = re.search(r"GNU C Library[^\n]*release version (\d+\.\d+)", run([*chroot, "/lib/x86_64-linux-gnu/libc.so.6"]).stdout)

@@ -30,6 +30,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from ansftsmc.models import MODELS as REGISTRY
+
 ROOT = Path(__file__).resolve().parent.parent
 RUNTIME_PACKAGES = ("fmu_common", "fmu_plant", "fmu_controller", "fmu_trajectory")
 SHIM_FOLDER = Path(__file__).resolve().parent / "shim"
@@ -54,14 +56,8 @@ def project_version():
     return version("ansftsmc-fmu")
 
 
-#: model name -> (module, class name); modules are found under ROOT
-MODELS = {
-    "TwoLinkArm": ("fmu_plant.two_link_arm.fmu", "TwoLinkArm"),
-    "ANSFTSMC": ("fmu_controller.ansftsmc.fmu", "ANSFTSMC"),
-    "PaperTrajectory": ("fmu_trajectory.paper_trajectory.fmu", "PaperTrajectory"),
-    "NSTSMC": ("fmu_controller.nstsmc.fmu", "NSTSMC"),
-    "NSFTSMC": ("fmu_controller.nsftsmc.fmu", "NSFTSMC"),
-}
+#: model name -> (module, class name), from the registry (``ansftsmc/models.py``); modules are found under ROOT
+MODELS = {model.name: (model.module, model.class_name) for model in REGISTRY}
 
 _IMPORT = re.compile(r"^(\s*)(from|import) (" + "|".join(RUNTIME_PACKAGES) + r")\b", re.MULTILINE)
 _FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)

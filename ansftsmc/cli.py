@@ -44,7 +44,7 @@ the missing runs are run, and the tables equal those of an uninterrupted study."
                                           # problems indented; exit 1 on any problem (for your CI)
   ansftsmc validate --cross-check xc --tolerance 1e-6 --no-simulate""",
     "cross-check": """examples:
-  ansftsmc cross-check xc                 # the project's five FMUs, with their committed references
+  ansftsmc cross-check xc                 # the project's FMUs, with their committed references
   ansftsmc cross-check xc --fmu build/fmus/UR5_Arm.fmu --fmu build/fmus/UR5_ANSFTSMC.fmu
                                           # ... and more FMUs, run alone with inputs at their start values
   ansftsmc cross-check xc --scenario ur5.toml --no-project
@@ -217,7 +217,9 @@ def command_compare(args):
     log(f"wrote {csv_path} and {md_path}")
     if not args.no_plots:
         two_joints = max(row["joint"] for row in rows) == 2
-        paths = comparison_figures(results, out, PROPOSED) if two_joints else joint_comparison_figures(results, out)
+        # the paper's Figs. 9-18 (two-link), and every controller's errors in one figure (any controller
+        # of the registry appears there)
+        paths = (comparison_figures(results, out, PROPOSED) if two_joints else []) + joint_comparison_figures(results, out)
         for path in paths:
             log(f"wrote {path}")
     if not args.quiet:
@@ -445,6 +447,8 @@ def command_info(args):
 
 
 def make_parser():
+    from ansftsmc.models import CONTROLLERS
+
     parser = argparse.ArgumentParser(prog="ansftsmc", description="ANSFTSMC (Yang et al. 2022) as FMI 2.0 FMUs:"
                                      " build, co-simulate, validate.")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
@@ -462,14 +466,14 @@ def make_parser():
 
     p = add("build", "Build the FMUs (skips up-to-date ones).", command_build)
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
-    p.add_argument("--urdf", metavar="FILE", help="build the five FMUs of the robot in this URDF instead")
+    p.add_argument("--urdf", metavar="FILE", help="build the FMUs of the robot in this URDF instead (one per model: arm, trajectory, each controller)")
     p.add_argument("--name", help="with --urdf: prefix of the FMU names (default: the URDF's robot name)")
     p.add_argument("--nominal-urdf", metavar="FILE", help="with --urdf: the controllers' nominal model from this URDF"
                    " of the same robot (default: the same URDF)")
     p = add("run", "Co-simulate a scenario; write results.csv, figures and a metrics summary.", command_run)
     p.add_argument("scenario", nargs="?", default="paper",
                    help="a scenario file (.toml) or a shipped scenario name (default: paper)")
-    p.add_argument("--controller", choices=["ANSFTSMC", "NSTSMC", "NSFTSMC"],
+    p.add_argument("--controller", choices=list(CONTROLLERS),
                    help="swap the FMU of the component 'controller'")
     p.add_argument("--set", action="append", metavar="COMPONENT.VARIABLE=VALUE",
                    help="set a parameter, e.g. controller.switching=tanh (repeatable)")
@@ -483,7 +487,7 @@ def make_parser():
             command_export_ssp)
     p.add_argument("scenario", nargs="?", default="paper", help="scenario file or name (default: paper)")
     p.add_argument("-o", "--output", required=True, help="the .ssp file to write")
-    p.add_argument("--controller", choices=["ANSFTSMC", "NSTSMC", "NSFTSMC"],
+    p.add_argument("--controller", choices=list(CONTROLLERS),
                    help="swap the FMU of the component 'controller'")
     p.add_argument("--set", action="append", metavar="COMPONENT.VARIABLE=VALUE", help="set a parameter (repeatable)")
     p.add_argument("--libcosim-threads", type=int, default=0, metavar="N",
@@ -506,7 +510,7 @@ def make_parser():
     p.add_argument("--seed", type=int, default=0, help="seed of the draws (default: 0)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (0: serial, no dask; default: 2)")
     p.add_argument("--scheduler", help="address of an existing dask scheduler, e.g. tcp://host:8786")
-    p.add_argument("--controller", choices=["ANSFTSMC", "NSTSMC", "NSFTSMC"], help="swap the controller FMU")
+    p.add_argument("--controller", choices=list(CONTROLLERS), help="swap the controller FMU")
     p.add_argument("--stop-time", type=float, help="stop time of each run in s (default: the scenario's)")
     p.add_argument("--step-size", type=float, help="communication step in s (default: the scenario's)")
     p.add_argument("--out", default=str(Path("out") / "sweep"), help="output folder (default: out/sweep)")
@@ -530,7 +534,7 @@ def make_parser():
                    " their start values (repeatable)")
     p.add_argument("--scenario", action="append", metavar="FILE", help="add every component of a scenario"
                    " (TOML, as for `ansftsmc run`), inputs recorded from its loop (repeatable)")
-    p.add_argument("--no-project", action="store_true", help="leave out the project's five FMUs")
+    p.add_argument("--no-project", action="store_true", help="leave out the project's own FMUs")
     p.add_argument("--tool", default="ansftsmc-fmu", help="the <tool> folder name (default: ansftsmc-fmu)")
     p.add_argument("--tool-version", help="the <version> folder name (default: the project's version)")
     p.add_argument("--platform", help="the <platform> folder name (default: this machine's, e.g. linux64)")

@@ -9,21 +9,16 @@ import math
 from pathlib import Path
 
 from ansftsmc.metrics import NAMES as METRICS
+from ansftsmc.models import BY_NAME, MODELS
+from ansftsmc.models import PROPOSED as PROPOSED_CONTROLLER
 from ansftsmc.metrics import loop_metrics
 from ansftsmc.paper import load
 from cosim.master import CosimError, Simulation
 
-#: label -> (controller FMU file, controller parameters)
-CASES = {
-    "ANSFTSMC (22) sign": ("ANSFTSMC.fmu", {}),
-    "ANSFTSMC (39) tanh, eps=1": ("ANSFTSMC.fmu", {"switching": "tanh"}),
-    "ANSFTSMC tanh, eps=0.01": ("ANSFTSMC.fmu", {"switching": "tanh", "epsilon": 0.01}),
-    "NSTSMC (Feng gain)": ("NSTSMC.fmu", {}),
-    "NSTSMC (as printed)": ("NSTSMC.fmu", {"switching_term": "printed"}),
-    "NSFTSMC delta=0.01": ("NSFTSMC.fmu", {}),
-    "NSFTSMC delta=0": ("NSFTSMC.fmu", {"delta": 0.0}),
-}
-PROPOSED = "ANSFTSMC (22) sign"
+#: label -> (controller FMU file, controller parameters): every controller's cases in the registry
+CASES = {label: (f"{model.name}.fmu", parameters) for model in MODELS for label, parameters in model.cases}
+#: the paper's controller with its defaults
+PROPOSED = BY_NAME[PROPOSED_CONTROLLER].cases[0][0]
 
 
 def compare(fmu_dir, stop_time=10.0, step_size=1e-3, cases=None, progress=None, scenario="paper"):
@@ -81,7 +76,7 @@ def compare(fmu_dir, stop_time=10.0, step_size=1e-3, cases=None, progress=None, 
 
 def _controller_prefix(fmu_dir, scenario):
     stem = Path(load(scenario, fmu_dir=fmu_dir).system.components["controller"]).stem
-    return stem[:-len("ANSFTSMC")] if stem.endswith("_ANSFTSMC") else ""
+    return stem[:-len(PROPOSED_CONTROLLER)] if stem.endswith("_" + PROPOSED_CONTROLLER) else ""
 
 
 def write_metrics(rows, out_dir):

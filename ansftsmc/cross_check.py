@@ -39,7 +39,7 @@ component's ``fmi2DoStep(t_k, h)``: with Gauss-Seidel, the outputs at ``t_{k+1}`
 the components stepped before it, at ``t_k`` of the others); its ``_ref.csv`` is the
 run of the FMU *alone* on that table (an FMI loop of its own), which is also checked
 against the loop's recording.  An FMU given without a loop gets its inputs held at
-their start values.  The project's five FMUs have committed references beside their
+their start values.  The project's FMUs have committed references beside their
 sources (``fmu_plant/two_link_arm/TwoLinkArm_in.csv``, ``_ref.csv``, ``_ref.opt``, ...),
 written by ``ansftsmc cross-check --update-references`` and copied into the tree.
 
@@ -64,6 +64,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from ansftsmc.models import CONTROLLERS, PROPOSED
 
 STEP_SIZE = 2.0 ** -10          #: communication step of the project's experiments [s] (0.0009765625)
 STOP_TIME = 1.5                 #: stop time of the project's experiments [s]
@@ -467,11 +469,9 @@ def scenario_entries(path, fmu_dir, experiment=None):
 
 
 #: the project's loops: controller FMU of the paper loop -> the components whose inputs it records
-PROJECT_LOOPS = {
-    "ANSFTSMC.fmu": ("controller", "plant", "reference"),
-    "NSTSMC.fmu": ("controller",),
-    "NSFTSMC.fmu": ("controller",),
-}
+#: (the paper's controller's loop records all three; each other controller's, the controller)
+PROJECT_LOOPS = {f"{controller}.fmu": ("controller", "plant", "reference") if controller == PROPOSED else ("controller",)
+                 for controller in CONTROLLERS}
 
 
 def _paper_label(controller):
@@ -544,7 +544,7 @@ def committed_entry(model, fmu, experiment=None):
     if inputs is not None:
         from cosim.system import model_description
         inputs.integer_columns = _integer_names(input_variables(model_description(fmu)))
-    controller = model if f"{model}.fmu" in PROJECT_LOOPS else "ANSFTSMC"    # the loop it was recorded from
+    controller = model if f"{model}.fmu" in PROJECT_LOOPS else PROPOSED    # the loop it was recorded from
     return Entry(model, Path(fmu), committed, inputs, read_table(ref_path),
                  f"recorded from {_paper_label(controller)}" if inputs is not None else "",
                  f"the project's committed reference {ref_path.relative_to(ROOT)} (the FMU run alone on its"

@@ -2,9 +2,9 @@
 
 The URDF is read at build time (:func:`fmu_plant.robot_arm.urdf.load_urdf`); each FMU
 gets the robot baked in as a Python literal, in a generated module beside the
-project's run-time code, so the FMU needs neither the URDF nor a parser.  Five
-FMUs per robot, ``NAME_Arm``, ``NAME_ANSFTSMC``, ``NAME_NSTSMC``, ``NAME_NSFTSMC``
-and ``NAME_Trajectory``, with the two-link FMUs' variable names.
+project's run-time code, so the FMU needs neither the URDF nor a parser.  One FMU
+per model of the registry (``ansftsmc/models.py``): ``NAME_Arm``, ``NAME_Trajectory``
+and ``NAME_<controller>`` for each controller, with the two-link FMUs' variable names.
 """
 import keyword
 import re
@@ -12,17 +12,15 @@ import tempfile
 from pathlib import Path
 
 from ansftsmc.build import DEFAULT_BUILD_DIR, ROOT, build_fmu
+from ansftsmc.models import robot_models
 
 ROBOT_DIR = Path(__file__).resolve().parent / "robots"
 
-#: FMU suffix -> (module, class) of the model class the robot is baked into
-ROBOT_MODELS = {
-    "Arm": ("fmu_plant.robot_arm.fmu", "RobotArm"),
-    "ANSFTSMC": ("fmu_controller.ansftsmc.robot_fmu", "RobotANSFTSMC"),
-    "NSTSMC": ("fmu_controller.nstsmc.robot_fmu", "RobotNSTSMC"),
-    "NSFTSMC": ("fmu_controller.nsftsmc.robot_fmu", "RobotNSFTSMC"),
-    "Trajectory": ("fmu_trajectory.joint_trajectory.fmu", "JointTrajectory"),
-}
+#: FMU suffix -> (module, class, is a controller) of the model class the robot is baked into, from the
+#: registry (``ansftsmc/models.py``); a controller's is its two-link class, with
+#: :class:`fmu_controller.robot.RobotController` in front (n joints, the nominal model from the URDF)
+ROBOT_MODELS = robot_models()
+CONTROLLER_MIXIN = ("fmu_controller.robot", "RobotController")
 
 
 class RobotBuildError(ValueError):
@@ -35,12 +33,17 @@ def shipped_urdf(name):
     return path if path.is_file() else None
 
 
-def _module_text(model_name, base_module, base_class, robot, urdf):
+def _module_text(model_name, base_module, base_class, robot, urdf, mixin=None):
+    imports = f"from {base_module} import {base_class}\n"
+    bases = base_class
+    if mixin is not None:
+        imports = f"from {mixin[0]} import {mixin[1]}\n" + imports
+        bases = f"{mixin[1]}, {base_class}"
     return (f'"""{model_name}: {base_class} with the robot of {Path(urdf).name} baked in;'
             ' written by `ansftsmc build --urdf`, do not edit."""\n'
-            f"from {base_module} import {base_class}\n\n"
+            f"{imports}\n"
             f"ROBOT = {robot!r}\n\n\n"
-            f"class {model_name}({base_class}):\n"
+            f"class {model_name}({bases}):\n"
             f'    """{base_class} of robot {robot["name"]}."""\n\n'
             "    robot = ROBOT\n")
 
@@ -59,7 +62,8 @@ def _load(urdf):
 
 def build_robot(urdf, build_dir=DEFAULT_BUILD_DIR, name=None, force=False, log=print, nominal_urdf=None,
                 self_contained=True):
-    """Build the five FMUs of the robot in ``urdf`` into ``build_dir``; return {model name: path}.
+    """Build the FMUs of the robot in ``urdf`` (one per registry model) into ``build_dir``; return
+    {model name: path}.
 
     Parameters
     ----------
@@ -103,13 +107,13 @@ def build_robot(urdf, build_dir=DEFAULT_BUILD_DIR, name=None, force=False, log=p
     robot, nominal_robot = model.to_dict(), nominal.to_dict()
     built = {}
     with tempfile.TemporaryDirectory(prefix="ansftsmc_robot_") as generated:
-        for suffix, (module, class_name) in ROBOT_MODELS.items():
+        for suffix, (module, class_name, is_controller) in ROBOT_MODELS.items():
             model_name = f"{prefix}_{suffix}"
             module_name = f"{model_name}_model"
-            is_controller = suffix not in ("Arm", "Trajectory")
             (Path(generated) / f"{module_name}.py").write_text(
                 _module_text(model_name, module, class_name, nominal_robot if is_controller else robot,
-                             nominal_urdf if is_controller and nominal_urdf else urdf))
+                             nominal_urdf if is_controller and nominal_urdf else urdf,
+                             CONTROLLER_MIXIN if is_controller else None))
             built[model_name] = build_fmu(model_name, build_dir, force=force, log=log, module=module_name,
                                           class_name=model_name, roots=(Path(generated), ROOT),
                                           self_contained=self_contained)

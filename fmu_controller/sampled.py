@@ -8,7 +8,7 @@ computation delay.  With ``limit_torque`` on, each torque is clipped to
 user swaps controllers by changing one FMU file name.
 """
 from fmu_common.slave import FmuSlave, positive
-from fmu_plant.two_link_arm.dynamics import NOMINAL_ARM, ArmParameters
+from fmu_plant.two_link_arm.dynamics import NOMINAL_ARM, ArmParameters, mass_matrix_and_bias
 from fmu_plant.two_link_arm.parameters import declare_arm_parameters, read_arm_constants
 
 
@@ -28,6 +28,8 @@ class SampledController(FmuSlave):
     torque_parameters = ()
     #: the law's parameters that the sliding variable S depends on ("name[{i}]": joint i's)
     surface_parameters = ()
+    #: the inputs that S_i depends on (joint i's errors)
+    surface_inputs = ("q[{i}]", "dq[{i}]", "q_ref[{i}]", "dq_ref[{i}]")
     #: the parameters of the nominal model (the torque depends on them)
     nominal_parameters = ArmParameters._fields
 
@@ -42,8 +44,7 @@ class SampledController(FmuSlave):
         # tau on every input, S_i on joint i's errors only.
         self.set_initial_dependencies("tau", INPUTS + tuple(self.torque_parameters) + tuple(self.nominal_parameters)
                                       + ("limit_torque", "tau_max"))
-        self.set_initial_dependencies("S", ("q[{i}]", "dq[{i}]", "q_ref[{i}]", "dq_ref[{i}]")
-                                      + tuple(self.surface_parameters))
+        self.set_initial_dependencies("S", tuple(self.surface_inputs) + tuple(self.surface_parameters))
 
     def declare_interface(self):
         """Declare the inputs (reference, measured state) and outputs (tau, S) of the two-link arm."""
@@ -72,6 +73,10 @@ class SampledController(FmuSlave):
     def read_nominal_model(self):
         """The nominal model the law gets (the two-link arm's parameter groups)."""
         return read_arm_constants(self)
+
+    def nominal_terms(self, q, dq):
+        """``(M0(q), C0(q, q') q' + G0(q))`` of the nominal model: what every law is written on."""
+        return mass_matrix_and_bias(q, dq, self.nominal)
 
     def declare_law(self):
         """Declare the law's own outputs and parameters."""

@@ -6,14 +6,18 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from fmu_controller import matrix2
 from fmu_controller.nsftsmc import law as nsftsmc
 from fmu_controller.nstsmc import law as nstsmc
-from fmu_plant.two_link_arm.dynamics import ArmConstants, NOMINAL_ARM
+from fmu_plant.two_link_arm.dynamics import ArmConstants, NOMINAL_ARM, mass_matrix_and_bias
 from fmi_helpers import ERROR, OK, Instance
 import reference_numpy as ref
 
 NOMINAL = ArmConstants.of(NOMINAL_ARM)
+
+
+def nominal(q, dq):
+    """M0(q) and C0 q' + G0 of the two-link arm's nominal model, as the controller FMUs give the laws."""
+    return mass_matrix_and_bias(list(q), list(dq), NOMINAL)
 
 
 def states(n, seed):
@@ -27,7 +31,7 @@ def states(n, seed):
 def test_nstsmc_matches_numpy(form):
     for q, dq, qd, dqd, ddqd in states(500, 41):
         tau, s = nstsmc.control_torque(list(q), list(dq), list(qd), list(dqd), list(ddqd), nstsmc.NSTSMCGains(),
-                                       NOMINAL, form)
+                                       *nominal(q, dq), form)
         tau_ref, s_ref = ref.nstsmc(q, dq, qd, dqd, ddqd, printed=form == nstsmc.PRINTED)
         np.testing.assert_allclose(tau, tau_ref, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(s, s_ref, rtol=1e-12, atol=1e-14)
@@ -35,7 +39,8 @@ def test_nstsmc_matches_numpy(form):
 
 def test_nstsmc_switching_term_is_guarded_at_e2_zero():
     q, qd = [1.0, 0.5], [0.8, 0.7]
-    tau, _ = nstsmc.control_torque(q, [0.3, -0.2], qd, [0.3, -0.2], [0.0, 0.0], nstsmc.NSTSMCGains(), NOMINAL)
+    tau, _ = nstsmc.control_torque(q, [0.3, -0.2], qd, [0.3, -0.2], [0.0, 0.0], nstsmc.NSTSMCGains(),
+                                   *nominal(q, [0.3, -0.2]))
     expected = ref.C(np.array(q), np.array([0.3, -0.2]), ref.NOMINAL) @ [0.3, -0.2] + ref.G(np.array(q), ref.NOMINAL)
     np.testing.assert_allclose(tau, expected, rtol=1e-12)  # u0 = u1 = 0 when e2 = 0
 
@@ -44,7 +49,7 @@ def test_nstsmc_switching_term_is_guarded_at_e2_zero():
 def test_nsftsmc_matches_numpy(delta):
     gains = nsftsmc.NSFTSMCGains(delta=delta)
     for q, dq, qd, dqd, ddqd in states(500, 43):
-        tau, S = nsftsmc.control_torque(list(q), list(dq), list(qd), list(dqd), list(ddqd), gains, NOMINAL)
+        tau, S = nsftsmc.control_torque(list(q), list(dq), list(qd), list(dqd), list(ddqd), gains, *nominal(q, dq))
         tau_ref, S_ref = ref.nsftsmc(q, dq, qd, dqd, ddqd, delta=delta)
         np.testing.assert_allclose(tau, tau_ref, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(S, S_ref, rtol=1e-12, atol=1e-14)
@@ -63,7 +68,7 @@ def test_n_joint_baselines_match_numpy(n):
         mu2, regularization = mu1 * rng.uniform(1.1, 1.9), rng.uniform(1e-9, 1e-3)
         gains = nstsmc.NSTSMCGains(tuple(c1), mu1, mu2, *b, regularization)
         for form in (nstsmc.FENG, nstsmc.PRINTED):
-            tau, s = nstsmc.control_torque_n(*args, gains, M.tolist(), bias.tolist(), form)
+            tau, s = nstsmc.control_torque(*args, gains, M.tolist(), bias.tolist(), form)
             tau_ref, s_ref = ref.nstsmc_n(q, dq, qd, dqd, ddqd, c1, mu1, mu2, b, M, bias, form == nstsmc.PRINTED,
                                           regularization)
             np.testing.assert_allclose(tau, tau_ref, rtol=1e-9, atol=1e-9)
@@ -72,14 +77,15 @@ def test_n_joint_baselines_match_numpy(n):
         z1, z2 = rng.uniform(0.1, 2), rng.uniform(2, 4)
         for delta in (rng.uniform(0.001, 0.1), 0.0):
             gains = nsftsmc.NSFTSMCGains(tuple(g1), tuple(g2), z1, z2, delta, *b)
-            tau, S = nsftsmc.control_torque_n(*args, gains, M.tolist(), bias.tolist())
+            tau, S = nsftsmc.control_torque(*args, gains, M.tolist(), bias.tolist())
             tau_ref, S_ref = ref.nsftsmc_n(q, dq, qd, dqd, ddqd, g1, g2, z1, z2, delta, b, M, bias)
             np.testing.assert_allclose(tau, tau_ref, rtol=1e-9, atol=1e-9)
             np.testing.assert_allclose(S, S_ref, rtol=1e-12, atol=1e-14)
 
 
 def test_two_joint_baselines_match_numpy_with_distinct_gains():
-    # the two-joint hot paths with per-joint gains that differ (the defaults are equal on both joints)
+    # the laws on the two-link arm's nominal model with per-joint gains that differ (the defaults are
+    # equal on both joints)
     rng = np.random.default_rng(44)
     for q, dq, qd, dqd, ddqd in states(300, 45):
         args = [list(x) for x in (q, dq, qd, dqd, ddqd)]
@@ -87,29 +93,18 @@ def test_two_joint_baselines_match_numpy_with_distinct_gains():
         mu2, regularization = mu1 * rng.uniform(1.1, 1.9), rng.uniform(1e-9, 1e-3)
         gains = nstsmc.NSTSMCGains(tuple(c1), mu1, mu2, *b, regularization)
         for form in (nstsmc.FENG, nstsmc.PRINTED):
-            tau, s = nstsmc.control_torque(*args, gains, NOMINAL, form)
+            tau, s = nstsmc.control_torque(*args, gains, *nominal(q, dq), form)
             tau_ref, s_ref = ref.nstsmc(q, dq, qd, dqd, ddqd, c1, mu1, mu2, b, printed=form == nstsmc.PRINTED,
                                         regularization=regularization)
             np.testing.assert_allclose(tau, tau_ref, rtol=1e-9, atol=1e-9)
             np.testing.assert_allclose(s, s_ref, rtol=1e-12, atol=1e-14)
         g1, g2, b = rng.uniform(1, 3, 2), rng.uniform(1.1, 1.9, 2), rng.uniform(0.1, 2, 3)
         z1, z2, delta = rng.uniform(0.1, 2), rng.uniform(2, 4), rng.uniform(0.001, 0.1)
-        tau, S = nsftsmc.control_torque(*args, nsftsmc.NSFTSMCGains(tuple(g1), tuple(g2), z1, z2, delta, *b), NOMINAL)
+        tau, S = nsftsmc.control_torque(*args, nsftsmc.NSFTSMCGains(tuple(g1), tuple(g2), z1, z2, delta, *b),
+                                        *nominal(q, dq))
         tau_ref, S_ref = ref.nsftsmc(q, dq, qd, dqd, ddqd, g1, g2, z1, z2, delta, b)
         np.testing.assert_allclose(tau, tau_ref, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(S, S_ref, rtol=1e-12, atol=1e-14)
-
-
-def test_matrix2_matches_numpy():
-    rng = np.random.default_rng(5)
-    for _ in range(500):
-        a, x = rng.uniform(-3, 3, (2, 2)), rng.uniform(-3, 3, 2)
-        np.testing.assert_allclose(matrix2.matvec(a.tolist(), x.tolist()), a @ x, rtol=1e-14, atol=1e-14)
-        assert matrix2.spectral_norm(a.tolist()) == pytest.approx(np.linalg.norm(a, 2), rel=1e-12)
-        m = ref.random_spd(rng, 2)
-        np.testing.assert_allclose(matrix2.inverse_symmetric(m[0, 0], m[0, 1], m[1, 1]), np.linalg.inv(m),
-                                   rtol=1e-12, atol=1e-14)
-    assert matrix2.spectral_norm(((2.0, 0.0), (0.0, 2.0))) == 2.0   # a repeated singular value
 
 
 def test_nsftsmc_unit_vector_term_at_norm_zero_and_one():
@@ -123,10 +118,8 @@ def test_nsftsmc_unit_vector_term_at_norm_zero_and_one():
         for qd in (q, q - [0.5, 0.0]):
             expected, S_ref = ref.nsftsmc(q, dq, qd, dq, ddq, (1.0, 1.0), delta=delta)
             assert np.linalg.norm(S_ref) in (0.0, 1.0)
-            tau, S = nsftsmc.control_torque(list(q), list(dq), list(qd), list(dq), list(ddq), gains, NOMINAL)
-            np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
-            tau, S = nsftsmc.control_torque_n(list(q), list(dq), list(qd), list(dq), list(ddq), gains, M.tolist(),
-                                              bias.tolist())
+            tau, S = nsftsmc.control_torque(list(q), list(dq), list(qd), list(dq), list(ddq), gains, M.tolist(),
+                                            bias.tolist())
             np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
 
 

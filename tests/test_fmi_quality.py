@@ -191,8 +191,9 @@ def test_each_fmu_carries_only_what_its_model_imports_and_its_guid_follows_only_
         shutil.copytree(ROOT / package, tmp_path / package, ignore=shutil.ignore_patterns("__pycache__", "*.csv"))
     before = {model: source_digest(module, (tmp_path,)) for model, (module, _) in MODELS.items()}
     law = tmp_path / "fmu_controller" / "ansftsmc" / "law.py"
-    law.write_text(law.read_text().replace("lambda2 * math.copysign(abs(s2) ** gamma, s2)",
-                                           "lambda2 * math.copysign(abs(s2) ** gamma, s2) * 1.0"))
+    edited = law.read_text().replace("lambda2 * sig(s, gamma)", "lambda2 * sig(s, gamma) * 1.0")
+    assert edited != law.read_text()
+    law.write_text(edited)
     after = {model: source_digest(module, (tmp_path,)) for model, (module, _) in MODELS.items()}
     assert {model for model in MODELS if before[model] != after[model]} == {"ANSFTSMC"}
 

@@ -7,13 +7,18 @@ import pytest
 
 from fmu_controller.ansftsmc.law import (B_HAT_START, SIGN, TANH, Gains, adaptive_gain_rate,
                                          adaptive_gain_update, auxiliary_variable, control_torque,
-                                         control_torque_n, regressor, sig, sliding_surface, surface_gain)
-from fmu_plant.two_link_arm.dynamics import ArmConstants, NOMINAL_ARM
+                                         regressor, sig, sliding_surface, surface_gain)
+from fmu_plant.two_link_arm.dynamics import ArmConstants, NOMINAL_ARM, mass_matrix_and_bias
 import reference_numpy as ref
 
 GAINS = Gains()
 
 NOMINAL = ArmConstants.of(NOMINAL_ARM)
+
+
+def nominal(q, dq):
+    """M0(q) and C0 q' + G0 of the two-link arm's nominal model, as ANSFTSMC.fmu gives the law."""
+    return mass_matrix_and_bias(list(q), list(dq), NOMINAL)
 
 
 def random_states(n, seed):
@@ -47,12 +52,12 @@ def test_torque_finite_at_z_zero_and_at_zero_error(function):
     q_z = [q[0] + e1[0], q[1] + e1[1]]
     dq_z = [dq[0] - GAINS.k1 * e1[0], dq[1] + 0.3]
     assert (dq_z[0] - dq[0]) + GAINS.k1 * (q_z[0] - q[0]) == 0.0
-    law = control_torque(q_z, dq_z, q, dq, ddq, b_hat, GAINS, NOMINAL, function)
+    law = control_torque(q_z, dq_z, q, dq, ddq, b_hat, GAINS, *nominal(q_z, dq_z), function)
     assert all(math.isfinite(x) for x in law.tau + law.S)
     assert law.S[0] == 0.25          # S_1 = e1_1 + c sig(0) (eq. 11)
     assert surface_gain([e1[0]], [-GAINS.k1 * e1[0]], GAINS) == [0.0]
     # e1 = e2 = 0: S = 0, h = 0; the torque is the nominal inverse dynamics
-    law = control_torque(q, dq, q, dq, ddq, b_hat, GAINS, NOMINAL, function)
+    law = control_torque(q, dq, q, dq, ddq, b_hat, GAINS, *nominal(q, dq), function)
     expected = ref.M(np.array(q), ref.NOMINAL) @ np.array(ddq) + ref.C(np.array(q), np.array(dq), ref.NOMINAL) @ np.array(dq) \
         + ref.G(np.array(q), ref.NOMINAL)
     assert law.S == [0.0, 0.0] and law.hs_norm == 0.0
@@ -62,7 +67,7 @@ def test_torque_finite_at_z_zero_and_at_zero_error(function):
 @pytest.mark.parametrize("function, name, epsilon", [(SIGN, "sign", 1.0), (TANH, "tanh", 1.0), (TANH, "tanh", 0.05)])
 def test_law_matches_numpy_formulation(function, name, epsilon):
     for q, dq, qd, dqd, ddqd, b_hat in random_states(500, 22):
-        law = control_torque(q, dq, qd, dqd, ddqd, b_hat, GAINS, NOMINAL, function, epsilon)
+        law = control_torque(q, dq, qd, dqd, ddqd, b_hat, GAINS, *nominal(q, dq), function, epsilon)
         tau, S, hs_norm, phi = ref.ansftsmc(np.array(q), np.array(dq), np.array(qd), np.array(dqd),
                                             np.array(ddqd), np.array(b_hat), switching=name, epsilon=epsilon)
         np.testing.assert_allclose(law.tau, tau, rtol=1e-10, atol=1e-9)
@@ -115,8 +120,8 @@ def test_n_joint_law_matches_numpy_with_distinct_gains(n):
         b_hat, epsilon = rng.uniform(0.05, 2, 3), rng.uniform(0.05, 2)
         M, bias = ref.random_spd(rng, n), rng.uniform(-20, 20, n)
         for switching in (SIGN, TANH):
-            law = control_torque_n(q.tolist(), dq.tolist(), qd.tolist(), dqd.tolist(), ddqd.tolist(), b_hat.tolist(),
-                                   Gains(**g), M.tolist(), bias.tolist(), switching, epsilon)
+            law = control_torque(q.tolist(), dq.tolist(), qd.tolist(), dqd.tolist(), ddqd.tolist(), b_hat.tolist(),
+                                 Gains(**g), M.tolist(), bias.tolist(), switching, epsilon)
             tau, S, hs_norm, phi = ref.ansftsmc_n(q, dq, qd, dqd, ddqd, b_hat, g, M, bias, switching, epsilon)
             np.testing.assert_allclose(law.tau, tau, rtol=1e-10, atol=1e-9)
             np.testing.assert_allclose(law.S, S, rtol=1e-12, atol=1e-14)
@@ -124,27 +129,15 @@ def test_n_joint_law_matches_numpy_with_distinct_gains(n):
             np.testing.assert_allclose(law.phi, phi, rtol=1e-14)
 
 
-def test_n_joint_law_is_the_two_joint_law_on_the_arm():
-    # the n-joint form with the arm's M0(q) and C0 q' + G0 is the written-out two-joint hot path
-    for q, dq, qd, dqd, ddqd, b_hat in random_states(200, 23):
-        M = ref.M(np.array(q), ref.NOMINAL)
-        bias = ref.C(np.array(q), np.array(dq), ref.NOMINAL) @ dq + ref.G(np.array(q), ref.NOMINAL)
-        for function, epsilon in ((SIGN, 1.0), (TANH, 0.3)):
-            two = control_torque(q, dq, qd, dqd, ddqd, b_hat, GAINS, NOMINAL, function, epsilon)
-            n = control_torque_n(q, dq, qd, dqd, ddqd, b_hat, GAINS, M.tolist(), bias.tolist(), function, epsilon)
-            np.testing.assert_allclose(n.tau, two.tau, rtol=1e-11, atol=1e-10)
-            np.testing.assert_allclose(n.S, two.S, rtol=1e-13, atol=1e-15)
-            assert n.hs_norm == pytest.approx(two.hs_norm, rel=1e-12)
-
-
 def test_two_joint_law_with_distinct_gains_matches_numpy():
-    # the hot path with every gain distinct (the paper's lambda1 = lambda2 would hide a swap)
+    # the law on the two-link arm's nominal model with every gain distinct (the paper's lambda1 =
+    # lambda2 would hide a swap)
     rng = np.random.default_rng(24)
     for q, dq, qd, dqd, ddqd, b_hat in random_states(200, 24):
         g = dict(k1=rng.uniform(0.5, 5), k2=rng.uniform(0.5, 5), a=rng.uniform(1.1, 2.5), lambda1=rng.uniform(0.5, 3),
                  lambda2=rng.uniform(3, 6), gamma=rng.uniform(0.1, 0.9), eta=0.1, m=0.001)
         for function, name, epsilon in ((SIGN, "sign", 1.0), (TANH, "tanh", rng.uniform(0.05, 2))):
-            law = control_torque(q, dq, qd, dqd, ddqd, b_hat, Gains(**g), NOMINAL, function, epsilon)
+            law = control_torque(q, dq, qd, dqd, ddqd, b_hat, Gains(**g), *nominal(q, dq), function, epsilon)
             tau, S, hs_norm, phi = ref.ansftsmc(*map(np.array, (q, dq, qd, dqd, ddqd, b_hat)), g, ref.NOMINAL,
                                                 name, epsilon)
             np.testing.assert_allclose(law.tau, tau, rtol=1e-10, atol=1e-9)
@@ -198,15 +191,11 @@ def test_switching_codes_are_the_fmus_enumeration_items():
 
 
 def test_default_epsilon_is_eq_39():
-    # tanh(S_i h_i / epsilon) with the default epsilon is eq. (39), epsilon = 1, in both forms
+    # tanh(S_i h_i / epsilon) with the default epsilon is eq. (39), epsilon = 1
     for q, dq, qd, dqd, ddqd, b_hat in random_states(50, 25):
-        law = control_torque(q, dq, qd, dqd, ddqd, b_hat, GAINS, NOMINAL, TANH)
+        law = control_torque(q, dq, qd, dqd, ddqd, b_hat, GAINS, *nominal(q, dq), TANH)
         tau = ref.ansftsmc(*map(np.array, (q, dq, qd, dqd, ddqd, b_hat)), switching="tanh", epsilon=1.0)[0]
         np.testing.assert_allclose(law.tau, tau, rtol=1e-10, atol=1e-9)
-        M = ref.M(np.array(q), ref.NOMINAL)
-        bias = ref.C(np.array(q), np.array(dq), ref.NOMINAL) @ dq + ref.G(np.array(q), ref.NOMINAL)
-        law_n = control_torque_n(q, dq, qd, dqd, ddqd, b_hat, GAINS, M.tolist(), bias.tolist(), TANH)
-        np.testing.assert_allclose(law_n.tau, tau, rtol=1e-10, atol=1e-9)
 
 
 @pytest.mark.parametrize("function", [SIGN, TANH])
@@ -217,13 +206,13 @@ def test_n_joint_law_at_zero_error_and_at_z_zero(function):
     M, bias = ref.random_spd(rng, n), rng.uniform(-5, 5, n)
     q, dq, ddq = (rng.uniform(-1, 1, n).tolist() for _ in range(3))
     b_hat = [0.7, 0.4, 0.9]
-    law = control_torque_n(q, dq, q, dq, ddq, b_hat, GAINS, M.tolist(), bias.tolist(), function)
+    law = control_torque(q, dq, q, dq, ddq, b_hat, GAINS, M.tolist(), bias.tolist(), function)
     assert law.S == [0.0] * n and law.hs_norm == 0.0
     np.testing.assert_allclose(law.tau, bias + M @ ddq, rtol=1e-13, atol=1e-13)
     # z = 0 on joint 1 with e1 != 0: h_1 = 0, so joint 1's switching term is 0 (numpy: sign(0) = 0)
     e1 = [0.2, 0.05, -0.1]
     q_z = [x + e for x, e in zip(q, e1)]
     dq_z = [dq[0] - GAINS.k1 * e1[0], dq[1] + 0.3, dq[2] - 0.2]
-    law = control_torque_n(q_z, dq_z, q, dq, ddq, b_hat, GAINS, M.tolist(), bias.tolist(), function)
+    law = control_torque(q_z, dq_z, q, dq, ddq, b_hat, GAINS, M.tolist(), bias.tolist(), function)
     tau = ref.ansftsmc_n(*map(np.array, (q_z, dq_z, q, dq, ddq, b_hat)), GAINS._asdict(), M, bias, function, 1.0)[0]
     np.testing.assert_allclose(law.tau, tau, rtol=1e-12, atol=1e-12)

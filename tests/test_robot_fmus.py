@@ -383,7 +383,8 @@ def test_cli_builds_a_robot_and_runs_and_compares_the_ur5_scenario(robot_dir, tm
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     table = (tmp_path / "cmp" / "metrics.csv").read_text().splitlines()
-    assert len(table) == 1 + 7 * 6
+    from ansftsmc.compare import CASES
+    assert len(table) == 1 + len(CASES) * 6      # every case of every controller, six joints
 
 
 def test_nominal_model_from_a_second_urdf(robot_dir, tmp_path):
@@ -411,7 +412,7 @@ ROBOT_FMUS = ("Arm", "Trajectory", "ANSFTSMC", "NSTSMC", "NSFTSMC")
 
 
 def test_robot_fmus_describe_the_robot_they_were_built_for(robot_dir):
-    # The model description's description (what `ansftsmc info` prints first) of each of the five FMUs
+    # The model description's description (what `ansftsmc info` prints first) of each of the FMUs
     # names the URDF's robot and its joint count (pinocchio's model name and nv), and the controllers'
     # texts, made from the two-link ones without "for a two-link arm", keep no empty clause (bugs
     # caught: the arm's and the trajectory's description left out, i.e. empty; ANSFTSMC's read

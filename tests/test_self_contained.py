@@ -252,7 +252,7 @@ def test_a_glibc_too_old_gets_a_message_not_a_crash(paper, tmp_path):
 
 
 def test_a_second_distribution_without_python_runs_them_bit_for_bit(hosts, paper):
-    """Debian 13 (glibc 2.41, no Python at all): the paper's five FMUs in one process give the
+    """Debian 13 (glibc 2.41, no Python at all): the project's two-link FMUs in one process give the
     bytes they give here."""
     root = debian_rootfs("trixie")
     assert not list((root / "usr" / "bin").glob("python*"))

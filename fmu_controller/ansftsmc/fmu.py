@@ -66,7 +66,8 @@ class ANSFTSMC(SampledController):
         self.epsilon = self.value("epsilon")
 
     def law(self, q, dq, q_ref, dq_ref, ddq_ref):
-        out = control_torque(q, dq, q_ref, dq_ref, ddq_ref, self.b_hat_state, self.gains, self.nominal,
+        M0, bias0 = self.nominal_terms(q, dq)
+        out = control_torque(q, dq, q_ref, dq_ref, ddq_ref, self.b_hat_state, self.gains, M0, bias0,
                              self.function, self.epsilon)
         return out.tau, out.S, out
 

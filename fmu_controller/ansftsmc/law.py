@@ -1,8 +1,9 @@
 """The ANSFTSMC law of Yang et al. (2022), Section 3, as pure functions (SPEC section 2).
 
 Notation: ``sig^p(x) = |x|^p sign(x)``; e1 = q - qd, e2 = q' - qd' (eq. 5);
-z = e2 + k1 e1.  The functions work on sequences of any length n except
-:func:`control_torque`, whose nominal model is the two-link arm.
+z = e2 + k1 e1.  The functions work on sequences of any length n; the nominal
+model comes in as ``M0(q)`` and ``C0 q' + G0`` (the two-link arm's closed form or a
+URDF robot's, :meth:`fmu_controller.sampled.SampledController.nominal_terms`).
 
 Deviations from the printed paper, each argued in SPEC section 2:
 
@@ -13,10 +14,10 @@ Deviations from the printed paper, each argued in SPEC section 2:
   generalised here to ``tanh(S_i h_i / epsilon)`` (epsilon = 1 is (39)).
 """
 import math
+import operator
 from typing import NamedTuple
 
 from fmu_controller.sliding_mode import sig
-from fmu_plant.two_link_arm.dynamics import bias_torque, inertia_matrix
 
 SIGN, TANH = 1, 2   # switching functions: sgn of (22), tanh of (39)
 B_HAT_START = (0.1, 0.1, 0.1)   # b_hat(0): not given by the paper (SPEC section 2); must be > 0
@@ -35,37 +36,52 @@ class Gains(NamedTuple):
     m: float = 0.001         #: sigma-modification (leakage) of the adaptive law, eq. (23)
 
 
-def sliding_surface(e1, e2, gains):
-    """S of eq. (11): ``S_i = e1_i + k2 a / (2a - 1) sig^(2 - 1/a)(z_i)`` [rad]."""
+def surface_constants(gains):
+    """What :func:`surface_terms` needs of the gains, computed once per sample:
+    ``(k1, 1/k2, 1 - 1/a, k2 a / (2a - 1), k1 a / (2a - 1), k2)``."""
     k1, k2, a = gains.k1, gains.k2, gains.a
-    c = k2 * a / (2.0 * a - 1.0)
-    return [x1 + c * sig(x2 + k1 * x1, 2.0 - 1.0 / a) for x1, x2 in zip(e1, e2)]
+    c = a / (2.0 * a - 1.0)
+    return k1, 1.0 / k2, 1.0 - 1.0 / a, k2 * c, k1 * c, k2
+
+
+def surface_terms(x1, x2, constants):
+    """``(S_i, h_i, Psi_i)`` of one joint from its errors e1_i, e2_i: eqs. (11), (15), (16).
+
+    With ``z = e2 + k1 e1`` and ``p = |z|^(1 - 1/a)`` (computed once):
+    ``S_i = e1_i + k2 a / (2a - 1) sig^(2 - 1/a)(z)`` with ``sig^(2-1/a)(z) = z p`` (eq. 11);
+    ``h_i = k2 p`` (>= 0, and 0 at z = 0; eq. 15);
+    ``Psi_i = (1/k2) sig^(1/a)(z) + k1 a / (2a - 1) z`` with ``sig^(1/a)(z) = z / p``, 0 at z = 0
+    (eq. 16).  They satisfy ``h Psi = e2 + k1 S`` (eq. 17), which removes the singular ``h^-1``
+    that a direct derivation of the law (eq. 21) would contain.  ``constants``: of
+    :func:`surface_constants`.
+    """
+    k1, inv_k2, power, c_surface, c_psi, k2 = constants
+    z = x2 + k1 * x1
+    p = abs(z) ** power
+    return x1 + c_surface * z * p, k2 * p, (z / p * inv_k2 if p else 0.0) + c_psi * z
+
+
+def sliding_surface(e1, e2, gains):
+    """S of eq. (11) for every joint [rad]."""
+    constants = surface_constants(gains)
+    return [surface_terms(x1, x2, constants)[0] for x1, x2 in zip(e1, e2)]
 
 
 def surface_gain(e1, e2, gains):
-    """Diagonal h of eq. (15): ``h_i = k2 |z_i|^(1 - 1/a)`` (>= 0, and 0 at z = 0)."""
-    k1, k2, a = gains.k1, gains.k2, gains.a
-    return [k2 * abs(x2 + k1 * x1) ** (1.0 - 1.0 / a) for x1, x2 in zip(e1, e2)]
+    """Diagonal h of eq. (15) for every joint."""
+    constants = surface_constants(gains)
+    return [surface_terms(x1, x2, constants)[1] for x1, x2 in zip(e1, e2)]
 
 
 def auxiliary_variable(e1, e2, gains):
-    """Psi of eq. (16): ``Psi_i = (1/k2) sig^(1/a)(z_i) + k1 a / (2a - 1) z_i``.
-
-    It satisfies ``h Psi = e2 + k1 S`` (eq. 17), which removes the singular
-    ``h^-1`` that a direct derivation of the law (eq. 21) would contain.
-    """
-    k1, k2, a = gains.k1, gains.k2, gains.a
-    c = k1 * a / (2.0 * a - 1.0)
-    out = []
-    for x1, x2 in zip(e1, e2):
-        z = x2 + k1 * x1
-        out.append(sig(z, 1.0 / a) / k2 + c * z)
-    return out
+    """Psi of eq. (16) for every joint."""
+    constants = surface_constants(gains)
+    return [surface_terms(x1, x2, constants)[2] for x1, x2 in zip(e1, e2)]
 
 
 def regressor(q, dq):
     """Phi = [1, ||q||, ||q'||^2] of the uncertainty bound, Assumption 1 (eq. 10)."""
-    return [1.0, math.sqrt(sum(x * x for x in q)), sum(x * x for x in dq)]
+    return [1.0, math.sqrt(sum(map(operator.mul, q, q))), sum(map(operator.mul, dq, dq))]
 
 
 def adaptive_gain_rate(hs_norm, phi, b_hat, gains):
@@ -92,71 +108,29 @@ class LawOutput(NamedTuple):
     phi: list        #: regressor Phi
 
 
-def control_torque(q, dq, q_ref, dq_ref, ddq_ref, b_hat, gains, nominal, function=SIGN, epsilon=1.0):
-    """The torque of eq. (22) (``function=SIGN``) or (39) (``TANH``) for the two-link arm.
+def control_torque(q, dq, q_ref, dq_ref, ddq_ref, b_hat, gains, M0, bias0, function=SIGN, epsilon=1.0):
+    """The torque of eq. (22) (``function=SIGN``) or (39) (``TANH``) for n joints, from the nominal
+    model at q: ``M0`` = M0(q) (n x n, lists) and ``bias0`` = C0(q, q') q' + G0(q).
 
     ``tau = -M0 [F* + lambda1 S + lambda2 sig^gamma(S) + (b_hat . Phi) sw(S h)]`` with
-    ``F* = F + Psi + k1 e2`` and ``F = -M0^-1 (C0 q' + G0) - qd''`` (eq. 6).  Multiplying
-    out ``-M0 F`` gives ``C0 q' + G0 + M0 qd''``, so no inverse of M0 is needed.
-
-    Written out for two joints with scalar locals (this is the FMU's hot path); the
-    tests check it against the n-joint functions above and a numpy formulation.
+    ``F* = F + Psi + k1 e2`` and ``F = -M0^-1 (C0 q' + G0) - qd''`` (eq. 6).  Multiplied out,
+    ``tau = C0 q' + G0 - M0 v`` with
+    ``v = -qd'' + Psi + k1 e2 + lambda1 S + lambda2 sig^gamma(S) + (b_hat . Phi) sw(h S)``:
+    no inverse of M0 is needed.  One pass over the joints (this is the FMU's hot path).
     """
-    k1, k2, a = gains.k1, gains.k2, gains.a
-    e11, e12 = q[0] - q_ref[0], q[1] - q_ref[1]       # e1, eq. (5)
-    e21, e22 = dq[0] - dq_ref[0], dq[1] - dq_ref[1]   # e2
-    z1, z2 = e21 + k1 * e11, e22 + k1 * e12
-    az1, az2 = abs(z1), abs(z2)
-    inv_a = 1.0 / a
-    c_surface = k2 * a / (2.0 * a - 1.0)
-    # |z|^(1 - 1/a) once: h = k2 |z|^(1-1/a) (15); sig^(2-1/a)(z) = z |z|^(1-1/a);
-    # sig^(1/a)(z) = z / |z|^(1-1/a) (0 at z = 0)
-    p1, p2 = az1 ** (1.0 - inv_a), az2 ** (1.0 - inv_a)
-    s1, s2 = e11 + c_surface * z1 * p1, e12 + c_surface * z2 * p2           # S, eq. (11)
-    h1, h2 = k2 * p1, k2 * p2                                                # h, eq. (15)
-    c_psi = k1 * a / (2.0 * a - 1.0)
-    psi1 = (z1 / p1 / k2 if p1 else 0.0) + c_psi * z1                        # Psi, eq. (16)
-    psi2 = (z2 / p2 / k2 if p2 else 0.0) + c_psi * z2
-    phi = [1.0, math.sqrt(q[0] * q[0] + q[1] * q[1]), dq[0] * dq[0] + dq[1] * dq[1]]   # Phi, eq. (10)
+    k1, lambda1, lambda2, gamma = gains.k1, gains.lambda1, gains.lambda2, gains.gamma
+    constants = surface_constants(gains)
+    sign = function == SIGN
+    phi = regressor(q, dq)                                     # eq. (10)
     b_phi = b_hat[0] * phi[0] + b_hat[1] * phi[1] + b_hat[2] * phi[2]
-    hs1, hs2 = h1 * s1, h2 * s2
-    if function == SIGN:
-        sw1, sw2 = (hs1 > 0.0) - (hs1 < 0.0), (hs2 > 0.0) - (hs2 < 0.0)
-    else:
-        sw1, sw2 = math.tanh(hs1 / epsilon), math.tanh(hs2 / epsilon)
-    gamma, lambda1, lambda2 = gains.gamma, gains.lambda1, gains.lambda2
-    v1 = (-ddq_ref[0] + psi1 + k1 * e21 + lambda1 * s1
-          + lambda2 * math.copysign(abs(s1) ** gamma, s1) + b_phi * sw1)
-    v2 = (-ddq_ref[1] + psi2 + k1 * e22 + lambda1 * s2
-          + lambda2 * math.copysign(abs(s2) ** gamma, s2) + b_phi * sw2)
-    m11, m12, m22 = inertia_matrix(q[1], nominal)
-    bias1, bias2 = bias_torque(q[0], q[1], dq[0], dq[1], nominal)
-    tau = [bias1 - (m11 * v1 + m12 * v2), bias2 - (m12 * v1 + m22 * v2)]
-    return LawOutput(tau, [s1, s2], math.sqrt(hs1 * hs1 + hs2 * hs2), phi)
-
-
-def control_torque_n(q, dq, q_ref, dq_ref, ddq_ref, b_hat, gains, M0, bias0, function=SIGN, epsilon=1.0):
-    """The torque of eq. (22)/(39) for n joints (SPEC section 7), from the nominal model at q.
-
-    ``M0`` is the nominal inertia matrix M0(q) (n x n, lists) and ``bias0`` the
-    nominal ``C0(q, q') q' + G0(q)``; with
-    ``v = -qd'' + Psi + k1 e2 + lambda1 S + lambda2 sig^gamma(S) + (b_hat . Phi) sw(h S)``
-    the torque is ``tau = C0 q' + G0 - M0 v`` (eq. 22 multiplied out: no inverse of M0).
-    Built from the element-wise functions of eqs. (11), (15), (16) above.
-    """
-    e1 = [x - y for x, y in zip(q, q_ref)]          # eq. (5)
-    e2 = [x - y for x, y in zip(dq, dq_ref)]
-    S = sliding_surface(e1, e2, gains)              # eq. (11)
-    h = surface_gain(e1, e2, gains)                 # eq. (15)
-    psi = auxiliary_variable(e1, e2, gains)         # eq. (16)
-    phi = regressor(q, dq)                          # eq. (10)
-    b_phi = sum(b * f for b, f in zip(b_hat, phi))
-    hs = [hi * si for hi, si in zip(h, S)]
-    if function == SIGN:
-        sw = [(x > 0.0) - (x < 0.0) for x in hs]
-    else:
-        sw = [math.tanh(x / epsilon) for x in hs]
-    v = [-a + p + gains.k1 * x2 + gains.lambda1 * s + gains.lambda2 * sig(s, gains.gamma) + b_phi * w
-         for a, p, x2, s, w in zip(ddq_ref, psi, e2, S, sw)]
-    tau = [b - sum(m * x for m, x in zip(row, v)) for b, row in zip(bias0, M0)]
-    return LawOutput(tau, S, math.sqrt(sum(x * x for x in hs)), phi)
+    S, hs, v = [], [], []
+    for qi, dqi, ri, dri, ai in zip(q, dq, q_ref, dq_ref, ddq_ref):
+        x1, x2 = qi - ri, dqi - dri                            # e1, e2 of eq. (5)
+        s, h, psi = surface_terms(x1, x2, constants)           # eqs. (11), (15), (16)
+        hsi = h * s
+        sw = ((hsi > 0.0) - (hsi < 0.0)) if sign else math.tanh(hsi / epsilon)
+        S.append(s)
+        hs.append(hsi)
+        v.append(-ai + psi + k1 * x2 + lambda1 * s + lambda2 * sig(s, gamma) + b_phi * sw)
+    tau = [b - sum(map(operator.mul, row, v)) for b, row in zip(bias0, M0)]
+    return LawOutput(tau, S, math.sqrt(sum(map(operator.mul, hs, hs))), phi)

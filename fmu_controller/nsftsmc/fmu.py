@@ -34,5 +34,5 @@ class NSFTSMC(SampledController):
         self.gains = NSFTSMCGains(**self.values_of(NSFTSMCGains._fields))
 
     def law(self, q, dq, q_ref, dq_ref, ddq_ref):
-        tau, S = control_torque(q, dq, q_ref, dq_ref, ddq_ref, self.gains, self.nominal)
+        tau, S = control_torque(q, dq, q_ref, dq_ref, ddq_ref, self.gains, *self.nominal_terms(q, dq))
         return tau, S, None

@@ -11,8 +11,6 @@ from typing import NamedTuple
 
 from fmu_controller.sliding_mode import sig
 from fmu_common.linalg import symmetric_eigenvalues
-from fmu_controller.matrix2 import inverse_symmetric, spectral_norm
-from fmu_plant.two_link_arm.dynamics import bias_torque, inertia_matrix
 
 
 class NSFTSMCGains(NamedTuple):
@@ -28,26 +26,7 @@ class NSFTSMCGains(NamedTuple):
     b2: float = 0.3
 
 
-def control_torque(q, dq, q_ref, dq_ref, ddq_ref, gains, nominal):
-    """``(tau, S)`` of eq. (43) for the two-link arm."""
-    e1 = [x - y for x, y in zip(q, q_ref)]
-    e2 = [x - y for x, y in zip(dq, dq_ref)]
-    S = [x1 + sig(x1, g1) + sig(x2, g2) for x1, x2, g1, g2 in zip(e1, e2, gains.Gamma1, gains.Gamma2)]
-    m11, m12, m22 = inertia_matrix(q[1], nominal)
-    bias1, bias2 = bias_torque(q[0], q[1], dq[0], dq[1], nominal)
-    rho = spectral_norm(inverse_symmetric(m11, m12, m22)) * (
-        gains.b0 + gains.b1 * math.hypot(*q) + gains.b2 * math.hypot(*dq))
-    norm = math.hypot(*S)
-    unit = 0.0 if norm == 0.0 else (rho + gains.z1) / (norm + gains.delta)
-    # v = z2 S + (rho + z1) S / (||S|| + delta) - qd'' + Gamma2^-1 (1 + Gamma1 |e1|^(Gamma1-1)) sig^(2-Gamma2)(e2)
-    v = [gains.z2 * s + unit * s - a + (1.0 + g1 * abs(x1) ** (g1 - 1.0)) * sig(x2, 2.0 - g2) / g2
-         for s, a, x1, x2, g1, g2 in zip(S, ddq_ref, e1, e2, gains.Gamma1, gains.Gamma2)]
-    # -M0 F = C0 q' + G0 + M0 qd'' (the qd'' part is in v)
-    tau = [bias1 - (m11 * v[0] + m12 * v[1]), bias2 - (m12 * v[0] + m22 * v[1])]
-    return tau, S
-
-
-def control_torque_n(q, dq, q_ref, dq_ref, ddq_ref, gains, M0, bias0):
+def control_torque(q, dq, q_ref, dq_ref, ddq_ref, gains, M0, bias0):
     """``(tau, S)`` of eq. (43) for n joints (SPEC section 7), from the nominal ``M0(q)`` and
     ``bias0 = C0 q' + G0``; ``gains.Gamma1`` and ``Gamma2`` have one entry per joint.
     ``||M0^-1||`` (spectral norm) is ``1 / lambda_min(M0)``, M0 being symmetric positive definite."""

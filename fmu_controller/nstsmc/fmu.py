@@ -50,5 +50,5 @@ class NSTSMC(SampledController):
         self.form = self.choice("switching_term")
 
     def law(self, q, dq, q_ref, dq_ref, ddq_ref):
-        tau, s = control_torque(q, dq, q_ref, dq_ref, ddq_ref, self.gains, self.nominal, self.form)
+        tau, s = control_torque(q, dq, q_ref, dq_ref, ddq_ref, self.gains, *self.nominal_terms(q, dq), self.form)
         return tau, s, None

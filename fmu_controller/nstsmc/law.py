@@ -18,8 +18,6 @@ from typing import NamedTuple
 from fmu_controller.sliding_mode import sig
 from fmu_common.linalg import inverse_spd
 from fmu_common.linalg import spectral_norm as spectral_norm_n
-from fmu_controller.matrix2 import inverse_symmetric, spectral_norm
-from fmu_plant.two_link_arm.dynamics import bias_torque, inertia_matrix
 
 FENG, PRINTED = 1, 2   # switching term: Feng 2002 with its gain, or the paper's printed unit vector
 
@@ -36,36 +34,7 @@ class NSTSMCGains(NamedTuple):
     regularization: float = 1e-9   #: added to ||w||^2 (Feng) or ||w|| (printed) against w = 0
 
 
-def control_torque(q, dq, q_ref, dq_ref, ddq_ref, gains, nominal, form=FENG):
-    """``(tau, s)`` of eqs. (41)-(42) for the two-link arm."""
-    r = gains.mu2 / gains.mu1
-    c1 = gains.C1
-    e1 = [x - y for x, y in zip(q, q_ref)]
-    e2 = [x - y for x, y in zip(dq, dq_ref)]
-    s = [x1 + c * sig(x2, r) for x1, x2, c in zip(e1, e2, c1)]
-    m11, m12, m22 = inertia_matrix(q[1], nominal)
-    bias1, bias2 = bias_torque(q[0], q[1], dq[0], dq[1], nominal)
-    tau0 = [bias1 + m11 * ddq_ref[0] + m12 * ddq_ref[1], bias2 + m12 * ddq_ref[0] + m22 * ddq_ref[1]]
-    v = [sig(x2, 2.0 - r) / c for x2, c in zip(e2, c1)]
-    u0 = [-(m11 * v[0] + m12 * v[1]) / r, -(m12 * v[0] + m22 * v[1]) / r]
-    inv = inverse_symmetric(m11, m12, m22)
-    # rows of C1 diag(|e2|^(r-1)) M0^-1
-    d = [c * abs(x2) ** (r - 1.0) for c, x2 in zip(c1, e2)]
-    b_matrix = ((d[0] * inv[0][0], d[0] * inv[0][1]), (d[1] * inv[1][0], d[1] * inv[1][1]))
-    w_printed = [s[0] * b_matrix[0][0] + s[1] * b_matrix[1][0], s[0] * b_matrix[0][1] + s[1] * b_matrix[1][1]]
-    if form == PRINTED:
-        norm = math.hypot(*w_printed) + gains.regularization
-        u1 = [-x / (r * norm) for x in w_printed]
-    else:
-        a = tuple(tuple(r * x for x in row) for row in b_matrix)
-        w = [r * x for x in w_printed]                     # w = A^T s
-        rho = gains.b0 + gains.b1 * math.hypot(*q) + gains.b2 * (dq[0] ** 2 + dq[1] ** 2)
-        scale = math.hypot(*s) * spectral_norm(a) * rho / (w[0] ** 2 + w[1] ** 2 + gains.regularization)
-        u1 = [-x * scale for x in w]
-    return [x + y + z for x, y, z in zip(tau0, u0, u1)], s
-
-
-def control_torque_n(q, dq, q_ref, dq_ref, ddq_ref, gains, M0, bias0, form=FENG):
+def control_torque(q, dq, q_ref, dq_ref, ddq_ref, gains, M0, bias0, form=FENG):
     """``(tau, s)`` of eqs. (41)-(42) for n joints (SPEC section 7), from the nominal ``M0(q)`` and
     ``bias0 = C0 q' + G0``; ``gains.C1`` has one entry per joint."""
     r = gains.mu2 / gains.mu1

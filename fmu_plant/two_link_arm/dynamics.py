@@ -54,6 +54,13 @@ def inertia_matrix(q2, k):
     return k.i1 + 2.0 * coupling, k.i2 + coupling, k.i2 + k.j2
 
 
+def mass_matrix_and_bias(q, dq, k):
+    """``(M(q), C(q, q') q' + G(q))`` as an n x n list and a list: the interface of a URDF robot's
+    :func:`fmu_plant.robot_arm.rigid_body.mass_matrix_and_bias`, for the controllers' nominal model."""
+    m11, m12, m22 = inertia_matrix(q[1], k)
+    return [[m11, m12], [m12, m22]], list(bias_torque(q[0], q[1], dq[0], dq[1], k))
+
+
 def coriolis_matrix(q2, dq1, dq2, k):
     """Entries ``(c11, c12, c21, c22)`` of C(q, q') [kg m^2/s], eq. (40)."""
     w = k.i12 * math.sin(q2)

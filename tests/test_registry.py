@@ -1,0 +1,51 @@
+"""The registry of models (ansftsmc/models.py) is the one list: the build, the command line's
+choices, compare's cases, the cross-check's loops, URDF builds, the committed references and the
+README's table of FMUs all have exactly its models."""
+import re
+from pathlib import Path
+
+from ansftsmc import models
+from ansftsmc.build import MODELS, ROOT
+from ansftsmc.cli import make_parser
+from ansftsmc.compare import CASES, PROPOSED
+from ansftsmc.cross_check import PROJECT_LOOPS, reference_files
+from ansftsmc.robots import ROBOT_MODELS
+
+NAMES = [model.name for model in models.MODELS]
+
+
+def test_the_build_builds_every_model_and_nothing_else():
+    assert list(MODELS) == NAMES and len(set(NAMES)) == len(NAMES)
+    for model in models.MODELS:
+        assert ROOT.joinpath(*model.module.split(".")).with_suffix(".py").is_file(), model.name
+
+
+def test_every_controller_is_a_choice_a_comparison_a_cross_check_loop_and_a_robot_fmu():
+    controllers = [m.name for m in models.MODELS if m.role == "controller"]
+    assert list(models.CONTROLLERS) == controllers and models.PROPOSED == "ANSFTSMC"
+    parser = make_parser()
+    subparsers = next(a for a in parser._actions if a.dest == "command").choices
+    for command in ("run", "export-ssp", "sweep"):
+        option = next(a for a in subparsers[command]._actions if a.dest == "controller")
+        assert list(option.choices) == controllers, command
+    assert {fmu for fmu, _ in CASES.values()} == {f"{c}.fmu" for c in controllers}
+    assert CASES[PROPOSED] == ("ANSFTSMC.fmu", {})
+    assert set(PROJECT_LOOPS) == {f"{c}.fmu" for c in controllers}
+    assert PROJECT_LOOPS["ANSFTSMC.fmu"] == ("controller", "plant", "reference")
+    assert set(ROBOT_MODELS) == {m.robot_suffix for m in models.MODELS}
+    assert {suffix for suffix, (_, _, is_controller) in ROBOT_MODELS.items() if is_controller} == set(controllers)
+
+
+def test_every_model_has_its_committed_cross_check_references():
+    for name in NAMES:
+        in_csv, ref_csv, ref_opt = reference_files(name)
+        assert ref_csv.is_file() and ref_opt.is_file(), name
+        if models.BY_NAME[name].role != "reference":
+            assert in_csv.is_file(), name        # a plant or a controller has inputs
+
+
+def test_the_readme_lists_every_model():
+    text = (ROOT / "README.md").read_text()
+    table = text[text.index("## The FMUs"):text.index("**`ANSFTSMC.fmu`**")]
+    rows = re.findall(r"^\| `(\w+)` \| (plant|controller|reference) \|", table, re.MULTILINE)
+    assert rows == [(m.name, m.role) for m in models.MODELS]

@@ -39,6 +39,9 @@ MODELS = (
     Model("NSFTSMC", "controller", "fmu_controller.nsftsmc.fmu", "NSFTSMC", "NSFTSMC",
           cases=(("NSFTSMC delta=0.01", {}), ("NSFTSMC delta=0", {"delta": 0.0})),
           summary="Comparison B: non-singular fast terminal SMC of Yang and Yang 2011"),
+    Model("CTC", "controller", "fmu_controller.ctc.fmu", "CTC", "CTC",
+          cases=(("CTC (Kp=100, Kd=20)", {}),),
+          summary="computed-torque control: PD on the error plus the nominal model's feedforward"),
 )
 
 BY_NAME = {model.name: model for model in MODELS}

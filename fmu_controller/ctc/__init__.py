@@ -1,0 +1,1 @@
+"""Computed-torque control: the textbook baseline."""

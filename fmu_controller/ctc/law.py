@@ -1,0 +1,29 @@
+"""Computed-torque control (CTC), the textbook baseline control engineers compare against
+(e.g. Siciliano et al., Robotics, 2009, section 8.5.2): the nominal model's inverse dynamics
+with a PD correction on the tracking error,
+
+``tau = M0(q) (qd'' + Kd (qd' - q') + Kp (qd - q)) + C0(q, q') q' + G0(q)``.
+
+With an exact model the error obeys ``e'' + Kd e' + Kp e = 0`` per joint (critically damped
+for ``Kd = 2 sqrt(Kp)``); a model error (the paper's 80 % masses) and the disturbance leave a
+steady error that only larger gains reduce, which is what the sliding-mode laws address.
+"""
+import operator
+from typing import NamedTuple
+
+
+class CTCGains(NamedTuple):
+    """Gains, one per joint; the defaults put both poles of each joint at -10 rad/s."""
+
+    Kp: tuple = (100.0, 100.0)   #: proportional gain [1/s^2]
+    Kd: tuple = (20.0, 20.0)     #: derivative gain [1/s]: 2 sqrt(Kp), critically damped
+
+
+def control_torque(q, dq, q_ref, dq_ref, ddq_ref, gains, M0, bias0):
+    """``(tau, e1)`` for n joints from the nominal ``M0(q)`` and ``bias0 = C0 q' + G0``; ``e1 = q - qd``
+    (what the controller FMUs output as S)."""
+    e1 = [x - r for x, r in zip(q, q_ref)]
+    a = [ai - kd * (dx - dr) - kp * x1
+         for ai, kd, dx, dr, kp, x1 in zip(ddq_ref, gains.Kd, dq, dq_ref, gains.Kp, e1)]
+    tau = [b + sum(map(operator.mul, row, a)) for b, row in zip(bias0, M0)]
+    return tau, e1

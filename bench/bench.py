@@ -73,7 +73,8 @@ def law_costs(number):
 
 def arm_step_cost_and_accuracy(number):
     from scipy.integrate import solve_ivp
-    from fmu_plant.two_link_arm.dynamics import ArmConstants, TRUE_ARM, integrate_held_torque, state_derivative
+    from fmu_plant.two_link_arm.dynamics import ArmConstants, TRUE_ARM, state_derivative
+    from fmu_plant.two_link_arm.integration import integrate_held_torque
 
     x = [1.0, 0.5, 0.0, 0.0]
     cost = statistics.median(t / number for t in timeit.repeat(

@@ -14,7 +14,8 @@ compensated by the laws (they are written for ``M q'' + C q' + G = tau``).
 """
 from fmu_common.slave import positive
 from fmu_controller.sampled import DEFAULT_TAU_MAX
-from fmu_plant.robot_arm.fmu import declare_robot_parameters, joint_labels, joint_types_of, read_robot_model
+from fmu_plant.robot_arm.joints import joint_labels, joint_types_of
+from fmu_plant.robot_arm.parameters import declare_robot_parameters, read_robot_model
 from fmu_plant.robot_arm.rigid_body import RobotModel, mass_matrix_and_bias
 
 

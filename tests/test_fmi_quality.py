@@ -236,3 +236,44 @@ def test_enumerations_are_declared_by_their_type_names(fmu_dir):
     assert switching.declaredType.name == "SwitchingFunction"
     assert [item.name for item in switching.declaredType.items] == ["sign", "tanh"]
     assert switching.description.startswith("Switching function: sign = law (22), tanh = law (39)")
+
+
+def test_an_edit_of_a_models_own_module_changes_that_models_guid_only(tmp_path):
+    """Each two-link model's own module (its FMU class) and each robot model's, edited in a copy of
+    the run-time sources: only the FMUs of that model get another digest (a shared helper living in
+    one model's module would make the others change too: the robot's joint helpers lived in the arm's
+    adapter, the two-link integrator in the dynamics every controller imports)."""
+    from ansftsmc.build import ROOT, module_closure, source_digest
+    from ansftsmc.robots import ROBOT_MODELS
+    for package in RUNTIME_PACKAGES:
+        shutil.copytree(ROOT / package, tmp_path / package, ignore=shutil.ignore_patterns("__pycache__", "*.csv"))
+    modules = {**{name: module for name, (module, _) in MODELS.items()},
+               **{f"robot {suffix}": module for suffix, (module, _, _) in ROBOT_MODELS.items()}}
+    robot_front = "fmu_controller.robot"      # a robot controller is its two-link class behind this
+    roots = (tmp_path,)
+
+    def digests():
+        return {name: source_digest(module, roots) + (source_digest(robot_front, roots)
+                                                      if name.startswith("robot ") and "fmu_controller" in module
+                                                      else "")
+                for name, module in modules.items()}
+
+    before = digests()
+    for name, module in modules.items():
+        if name.startswith("robot ") and module == MODELS.get(name[6:], (None,))[0]:
+            continue                           # a robot controller's own module is the two-link one: below
+        path = tmp_path.joinpath(*module.split(".")).with_suffix(".py")
+        original = path.read_text()
+        path.write_text(original + "\n# edited\n")
+        after = digests()
+        path.write_text(original)
+        changed = {other for other in modules if before[other] != after[other]}
+        sharing = {other for other, m in modules.items() if m == module}   # (robot controllers share it)
+        assert changed == sharing, (name, changed)
+    for name, module in modules.items():
+        files = {str(p.relative_to(r)) for r, p in module_closure(module, roots)}
+        if "controller" in module or "trajectory" in module:
+            assert "fmu_plant/substeps.py" not in files, name
+            assert "fmu_plant/robot_arm/fmu.py" not in files and "fmu_plant/two_link_arm/fmu.py" not in files, name
+        if "joint_trajectory" in module:
+            assert "fmu_plant/robot_arm/rigid_body.py" not in files, name

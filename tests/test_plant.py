@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from fmu_plant.substeps import substeps
 from fmu_plant.two_link_arm.dynamics import (ArmConstants, ArmParameters, TRUE_ARM, coriolis_matrix, gravity_vector,
-                                              inertia_matrix, integrate_held_torque, joint_acceleration,
-                                              state_derivative, substeps)
+                                              inertia_matrix, joint_acceleration, state_derivative)
+from fmu_plant.two_link_arm.integration import integrate_held_torque
 from fmi_helpers import OK, Instance
 import reference_numpy as ref
 

@@ -10,49 +10,11 @@ is integrated over ``[t, t + h]`` with equal RK4 sub-steps no longer than
 Joints are numbered 1..n in the URDF's tree order; each variable's description
 names its URDF joint.
 """
-from fmu_common.slave import FmuSlave, non_negative, positive
-from fmu_common.units import JOINT_QUANTITIES
+from fmu_common.slave import FmuSlave, positive
 from fmu_plant.substeps import checked_substeps
-from fmu_plant.robot_arm.rigid_body import (RobotModel, base_subtree_roots, forward_dynamics, friction_torque,
-                                            with_parameters)
-
-def joint_labels(model):
-    """``'joint <i> (<URDF name>, <type>)'`` for each joint of ``model``."""
-    return [f"joint {i} ({name}, {kind})" for i, (name, kind) in
-            enumerate(zip(model.joint_names, model.joint_types), start=1)]
-
-
-def joint_types_of(model, quantity):
-    """The declared type of ``quantity`` (0 position, 1 velocity, 2 acceleration, 3 effort,
-    4 damping, 5 armature) for each joint of ``model``."""
-    return [JOINT_QUANTITIES[kind][quantity] for kind in model.joint_types]
-
-
-def declare_robot_parameters(slave, model, role):
-    """Declare ``mass[i]``, ``armature[i]``, ``damping[i]``, ``friction[i]``, ``gravity[1..3]`` on ``slave``,
-    defaults from ``model``; :func:`read_robot_model` builds the model they describe."""
-    labels = joint_labels(model)
-    slave.parameter("mass", list(model.masses), "Mass",
-                    [f"Mass of the body moved by {label}, URDF link {body} ({role}); its inertia scales with it"
-                     for label, body in zip(labels, model.body_names)], valid=non_negative())
-    slave.parameter("armature", list(model.armature), joint_types_of(model, 5),
-                    [f"Armature (reflected rotor inertia) of {label}, added on M's diagonal ({role})"
-                     for label in labels], valid=non_negative())
-    slave.parameter("damping", list(model.damping), joint_types_of(model, 4),
-                    [f"Viscous friction of {label} (URDF dynamics damping) ({role})" for label in labels],
-                    valid=non_negative())
-    slave.parameter("friction", list(model.friction), joint_types_of(model, 3),
-                    [f"Coulomb friction of {label} (URDF dynamics friction) ({role})" for label in labels],
-                    valid=non_negative())
-    slave.parameter("gravity", list(model.gravity), "Acceleration",
-                    [f"Gravity, {axis} component in the base frame ({role})" for axis in "xyz"])
-
-
-def read_robot_model(slave, base, mass_scale=None):
-    """The :class:`RobotModel` of ``base`` with the parameters of :func:`declare_robot_parameters` set on ``slave``."""
-    return with_parameters(base, masses=slave.vector("mass"), mass_scale=mass_scale,
-                           armature=slave.vector("armature"), damping=slave.vector("damping"),
-                           friction=slave.vector("friction"), gravity=slave.vector("gravity"))
+from fmu_plant.robot_arm.joints import joint_labels, joint_types_of
+from fmu_plant.robot_arm.parameters import declare_robot_parameters, read_robot_model
+from fmu_plant.robot_arm.rigid_body import RobotModel, base_subtree_roots, forward_dynamics, friction_torque
 
 
 #: the inputs and parameters of each joint that its subtree's accelerations depend on

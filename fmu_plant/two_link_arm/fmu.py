@@ -9,8 +9,8 @@ keeps q within 1e-8 rad of a solve_ivp reference (rtol 1e-11) over 10 s at a
 """
 from fmu_common.slave import FmuSlave, positive
 from fmu_plant.substeps import checked_substeps
-from fmu_plant.two_link_arm.dynamics import (INITIAL_ANGLES, INITIAL_RATES, TRUE_ARM, ArmParameters, acceleration,
-                                             integrate_held_torque)
+from fmu_plant.two_link_arm.dynamics import INITIAL_ANGLES, INITIAL_RATES, TRUE_ARM, ArmParameters, acceleration
+from fmu_plant.two_link_arm.integration import integrate_held_torque
 from fmu_plant.two_link_arm.parameters import declare_arm_parameters, read_arm_constants
 
 

@@ -1,8 +1,7 @@
 """``<NAME>_Trajectory.fmu``: the reference of :mod:`fmu_trajectory.joint_trajectory.reference` for each
 joint of a robot; after fmi2DoStep(t, h) the outputs belong to t + h."""
 from fmu_common.slave import FmuSlave, non_negative, positive
-from fmu_plant.robot_arm.fmu import joint_labels, joint_types_of
-from fmu_plant.robot_arm.rigid_body import RobotModel
+from fmu_plant.robot_arm.joints import Joints, joint_labels, joint_types_of
 from fmu_trajectory.joint_trajectory.reference import joint_reference
 
 
@@ -13,7 +12,7 @@ class JointTrajectory(FmuSlave):
     robot = None
 
     def declare(self):
-        base = RobotModel.from_dict(self.robot)
+        base = Joints(self.robot)
         labels, zeros, n = joint_labels(base), [0.0] * base.n, base.n
         self.n_joints = n
         self.model_description_text = (f"Joint reference for robot arm {base.name} ({n} joints): per joint a"

@@ -1,4 +1,4 @@
-"""The ``ansftsmc`` command line (also ``python -m cosim``)."""
+"""The ``ansftsmc`` command line (also ``python -m ansftsmc``)."""
 import argparse
 import contextlib
 import os

@@ -36,7 +36,6 @@ from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, register_namespace, tostring
 
 from cosim.system import model_description, portable_values
-from fmu_common.model_description import xml_number
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -44,7 +43,7 @@ SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 PREFIXES = {"ssd": SSD, "ssc": SSC, "ssv": SSV, "oms": OMS, "osp": OSP}
-ANNOTATION_TYPE = "org.ansftsmc-fmu.cosimulation"
+ANNOTATION_TYPE = "org.cosim.cosimulation"   # this library's own: step size, master, step order
 OMS_ANNOTATION_TYPE = "org.openmodelica"
 OSP_ANNOTATION_TYPE = "com.opensimulationplatform"
 #: the name OMSimulator's Python importer gives the master of co-simulation FMUs that name
@@ -53,6 +52,11 @@ OMS_DEFAULT_SOLVER = "oms_ma_default"
 
 for _prefix, _uri in PREFIXES.items():
     register_namespace(_prefix, _uri)
+
+
+def xml_number(x):
+    """A Real as written to XML: the shortest repr that reads back to the same float (as FMI's)."""
+    return repr(float(x))
 
 
 def _tag(prefix, name):

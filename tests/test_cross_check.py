@@ -21,7 +21,7 @@ N_ROWS = int(STOP_TIME / STEP_SIZE) + 1        # 1537
 
 
 def cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "cosim", *args], cwd=cwd, capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "ansftsmc", *args], cwd=cwd, capture_output=True, text=True,
                           timeout=600)
 
 

@@ -67,7 +67,7 @@ def run_engine(tmp_path, function, arguments, **spec):
 
 
 def export_with_cli(fmu_dir, path, *options):
-    done = subprocess.run([sys.executable, "-m", "cosim", "export-ssp", "paper", "-o", str(path), "--build-dir",
+    done = subprocess.run([sys.executable, "-m", "ansftsmc", "export-ssp", "paper", "-o", str(path), "--build-dir",
                            str(fmu_dir), "-q", *options], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     return path

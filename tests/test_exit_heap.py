@@ -3,7 +3,7 @@
 pythonfmu 0.7's library frees its Python state in a static destructor at exit and then, from its
 ``__attribute__((destructor))``, writes into the freed block (see ``release_at_exit`` in
 ``ansftsmc/shim/python.c``).  That corrupted malloc's lists in some runs only, depending on the
-heap layout (``python -m cosim run --set ... --set ...`` aborted at exit with "corrupted
+heap layout (``python -m ansftsmc run --set ... --set ...`` aborted at exit with "corrupted
 double-linked list" for some build folders), so these tests do not wait for malloc to notice:
 ``tests/c_host/exit_heap_probe.c``, preloaded, takes back the blocks freed at exit, fills them and
 checks at the very end that nothing wrote to them (exit status 86 otherwise).
@@ -55,7 +55,7 @@ def test_the_probe_detects_a_write_to_memory_freed_at_exit(probe, tmp_path):
 
 def test_cli_under_python_m_exits_cleanly(probe, fmu_dir, tmp_path):
     # the command that aborted at exit; fmpy frees the instances and unloads the FMUs' binaries
-    done = probed([sys.executable, "-m", "cosim", "run", "--set", "controller.switching=tanh", "--set",
+    done = probed([sys.executable, "-m", "ansftsmc", "run", "--set", "controller.switching=tanh", "--set",
                    "plant.m2=1.8", "--stop-time", "0.05", "--no-plots", "--build-dir", str(fmu_dir),
                    "--out", "o", "-q"], probe, cwd=tmp_path)
     assert done.returncode == 0, done.stderr

@@ -97,7 +97,7 @@ def test_a_users_scenario_with_own_fmu_paths_and_record(fmu_dir, tmp_path):
 
 
 def test_cli_runs_the_paper_scenario_by_default_and_swaps_the_controller(fmu_dir, tmp_path):
-    done = subprocess.run([sys.executable, "-m", "cosim", "run", "--controller", "NSFTSMC", "--stop-time", "0.3",
+    done = subprocess.run([sys.executable, "-m", "ansftsmc", "run", "--controller", "NSFTSMC", "--stop-time", "0.3",
                            "--no-plots", "--build-dir", str(fmu_dir), "-q"], cwd=tmp_path, capture_output=True,
                           text=True)
     assert done.returncode == 0, done.stderr
@@ -107,7 +107,7 @@ def test_cli_runs_the_paper_scenario_by_default_and_swaps_the_controller(fmu_dir
 
 def test_cli_scenario_error_is_one_line(fmu_dir, tmp_path):
     path = write(tmp_path, PAPER.replace('# m2 = 1.8', 'm9 = 1.8'))
-    done = subprocess.run([sys.executable, "-m", "cosim", "run", str(path), "--build-dir", str(fmu_dir)],
+    done = subprocess.run([sys.executable, "-m", "ansftsmc", "run", str(path), "--build-dir", str(fmu_dir)],
                           cwd=tmp_path, capture_output=True, text=True)
     assert done.returncode == 2 and done.stderr.count("\n") == 1
     assert f"line {line_of(PAPER, '# m2 = 1.8')} (parameters.plant.m9)" in done.stderr

@@ -336,7 +336,7 @@ def test_in_a_python_host_the_fmu_runs_in_the_hosts_interpreter(hosts, paper, ve
 def test_build_writes_self_contained_fmus_and_lean_ones_with_lean(tmp_path):
     for flags, needs_tool in (([], "false"), (["--lean"], "true")):
         folder = tmp_path / ("lean" if flags else "default")
-        done = run([sys.executable, "-m", "cosim", "build", "-q", "--build-dir", folder, *flags], cwd=tmp_path)
+        done = run([sys.executable, "-m", "ansftsmc", "build", "-q", "--build-dir", folder, *flags], cwd=tmp_path)
         assert done.returncode == 0, done.stderr
         for model in MODELS:
             md = read_model_description(str(folder / f"{model}.fmu"))

@@ -5,7 +5,7 @@ units, connections, unit definitions, a DefaultExperiment),
 ``resources/<component>.fmu`` and, for each component the scenario sets
 parameters of, ``resources/<component>.ssv`` bound to that component (names
 relative to it).  It is written for the importers people run, each of which reads
-a subset of SSP 1.0 (checked against their sources; see the README):
+a subset of SSP 1.0 (checked against their sources; see docs/engines.md):
 
 * the conventional prefixes ``ssd:``, ``ssc:``, ``ssv:`` on every element: the C++
   importers of OMSimulator, libcosim and Ecos look elements up by prefixed name;

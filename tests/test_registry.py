@@ -44,8 +44,9 @@ def test_every_model_has_its_committed_cross_check_references():
             assert in_csv.is_file(), name        # a plant or a controller has inputs
 
 
-def test_the_readme_lists_every_model():
-    text = (ROOT / "README.md").read_text()
-    table = text[text.index("## The FMUs"):text.index("**`ANSFTSMC.fmu`**")]
-    rows = re.findall(r"^\| `(\w+)` \| (plant|controller|reference) \|", table, re.MULTILINE)
-    assert rows == [(m.name, m.role) for m in models.MODELS]
+def test_the_readme_and_the_fmus_page_list_every_model():
+    for page, end in (("README.md", "## Documentation"), ("docs/fmus.md", "**`ANSFTSMC.fmu`**")):
+        text = (ROOT / page).read_text()
+        table = text[text.index("## The FMUs"):text.index(end)]
+        rows = re.findall(r"^\| `(\w+)` \| (plant|controller|reference) \|", table, re.MULTILINE)
+        assert rows == [(m.name, m.role) for m in models.MODELS], page

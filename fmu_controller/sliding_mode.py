@@ -1,4 +1,4 @@
-"""What the sliding-mode laws share (SPEC section 6)."""
+"""What the sliding-mode laws share (docs/mathematics.md section 7)."""
 import math
 
 

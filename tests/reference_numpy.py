@@ -106,7 +106,7 @@ def nsftsmc(q, dq, qd, dqd, ddqd, Gamma1=(2.0, 2.0), Gamma2=(5 / 3, 5 / 3), z1=1
     return tau, S
 
 
-# ---- the n-joint laws (SPEC section 7): the nominal model given as M0(q) and C0 q' + G0 -------------
+# ---- the n-joint laws (docs/mathematics.md section 6): the nominal model given as M0(q) and C0 q' + G0 -------------
 
 def ansftsmc_n(q, dq, qd, dqd, ddqd, b_hat, g, M, bias, switching, epsilon):
     """Eqs. (5), (11), (15), (16), (22)/(39) in matrix form, h as a diagonal matrix: (tau, S, ||h S||, Phi)."""
@@ -123,7 +123,7 @@ def ansftsmc_n(q, dq, qd, dqd, ddqd, b_hat, g, M, bias, switching, epsilon):
 
 
 def nstsmc_n(q, dq, qd, dqd, ddqd, c1, mu1, mu2, b, M, bias, printed=False, regularization=1e-9):
-    """Eqs. (41)-(42): Feng's switching gain (SPEC 3), A = r C1 diag(|e2|^(r-1)) M0^-1, w = A^T s;
+    """Eqs. (41)-(42): Feng's switching gain (docs/mathematics.md section 3), A = r C1 diag(|e2|^(r-1)) M0^-1, w = A^T s;
     or the printed unit vector -(1/r) w / ||w|| with w = (C1 diag(|e2|^(r-1)) M0^-1)^T s."""
     r = mu2 / mu1
     e1, e2 = q - qd, dq - dqd
@@ -141,7 +141,7 @@ def nstsmc_n(q, dq, qd, dqd, ddqd, c1, mu1, mu2, b, M, bias, printed=False, regu
 
 
 def nsftsmc_n(q, dq, qd, dqd, ddqd, g1, g2, z1, z2, delta, b, M, bias):
-    """Eq. (43) (SPEC 4): rho = ||M0^-1|| (b0 + b1 ||q|| + b2 ||q'||), spectral norm; S / ||S|| = 0 at S = 0."""
+    """Eq. (43) (docs/mathematics.md section 4): rho = ||M0^-1|| (b0 + b1 ||q|| + b2 ||q'||), spectral norm; S / ||S|| = 0 at S = 0."""
     e1, e2 = q - qd, dq - dqd
     S = e1 + sig(e1, g1) + sig(e2, g2)
     rho = np.linalg.norm(np.linalg.inv(M), 2) * (b[0] + b[1] * np.linalg.norm(q) + b[2] * np.linalg.norm(dq))

@@ -90,7 +90,7 @@ def test_chattering(comparison, joint):
 
 
 def test_nstsmc_as_printed_does_not_track(comparison):
-    # the unit-vector switching term of the printed eq. (42) has lost its gain (SPEC section 3)
+    # the unit-vector switching term of the printed eq. (42) has lost its gain (docs/mathematics.md section 3)
     _, rows = comparison
     assert metric(rows, "NSTSMC (as printed)", 1, "max|e|(t>=5)") > 0.1
     assert metric(rows, "NSTSMC (Feng gain)", 1, "max|e|(t>=5)") < 0.01

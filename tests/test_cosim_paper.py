@@ -1,4 +1,4 @@
-"""The paper's closed loop co-simulated through the three FMUs (SPEC section 5, issue #2)."""
+"""The paper's closed loop co-simulated through the three FMUs (Section 4 of the paper)."""
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp

@@ -82,7 +82,7 @@ def test_law_matches_numpy_formulation(function, name, epsilon):
 
 
 def test_regressor_is_one_norm_q_and_squared_norm_dq():
-    # SPEC: the paper's printed [1, ||x1||, ||x1||] is a typo for [1, ||q||, ||q'||^2] (Assumption 1)
+    # docs/mathematics.md: the paper's printed [1, ||x1||, ||x1||] is a typo for [1, ||q||, ||q'||^2] (Assumption 1)
     assert regressor([3.0, 4.0], [1.0, 2.0]) == [1.0, 5.0, 5.0]
 
 
@@ -166,7 +166,7 @@ def test_adaptive_rate_is_eq_23_and_update_integrates_it_for_every_component():
 def test_regressor_and_b_hat_start_for_any_n():
     assert regressor([1.0, 2.0, 2.0], [3.0]) == [1.0, 3.0, 9.0]
     assert regressor([-3.0], [-1.0, 1.0, 1.0]) == [1.0, 3.0, 3.0]
-    assert len(B_HAT_START) == 3 and all(b > 0 for b in B_HAT_START)   # must be > 0 (SPEC section 2)
+    assert len(B_HAT_START) == 3 and all(b > 0 for b in B_HAT_START)   # must be > 0 (docs/mathematics.md section 2)
 
 
 def test_sig_is_the_signed_power():
@@ -178,7 +178,7 @@ def test_sig_is_the_signed_power():
 
 def test_defaults_are_the_papers_and_the_documented_ones():
     # Section 4 of the paper (transcribed independently in reference_numpy.PAPER_GAINS); b_hat(0) is not
-    # in the paper: the README and SPEC section 2 document 0.1 each
+    # in the paper: docs/mathematics.md documents 0.1 each
     assert Gains()._asdict() == pytest.approx(ref.PAPER_GAINS, rel=1e-15)
     assert B_HAT_START == (0.1, 0.1, 0.1)
 

@@ -1,11 +1,11 @@
-"""The ANSFTSMC law of Yang et al. (2022), Section 3, as pure functions (SPEC section 2).
+"""The ANSFTSMC law of Yang et al. (2022), Section 3, as pure functions (docs/mathematics.md section 2).
 
 Notation: ``sig^p(x) = |x|^p sign(x)``; e1 = q - qd, e2 = q' - qd' (eq. 5);
 z = e2 + k1 e1.  The functions work on sequences of any length n; the nominal
 model comes in as ``M0(q)`` and ``C0 q' + G0`` (the two-link arm's closed form or a
 URDF robot's, :meth:`fmu_controller.sampled.SampledController.nominal_terms`).
 
-Deviations from the printed paper, each argued in SPEC section 2:
+Deviations from the printed paper, each argued in docs/mathematics.md section 2:
 
 * ``Phi = [1, ||q||, ||q'||^2]``: the paper prints ``[1, ||x1||, ||x1||]``, which
   contradicts its own Assumption 1 (eq. 10).
@@ -20,7 +20,7 @@ from typing import NamedTuple
 from fmu_controller.sliding_mode import sig
 
 SIGN, TANH = 1, 2   # switching functions: sgn of (22), tanh of (39)
-B_HAT_START = (0.1, 0.1, 0.1)   # b_hat(0): not given by the paper (SPEC section 2); must be > 0
+B_HAT_START = (0.1, 0.1, 0.1)   # b_hat(0): not given by the paper (docs/mathematics.md); must be > 0
 
 
 class Gains(NamedTuple):

@@ -27,7 +27,7 @@ class NSFTSMCGains(NamedTuple):
 
 
 def control_torque(q, dq, q_ref, dq_ref, ddq_ref, gains, M0, bias0):
-    """``(tau, S)`` of eq. (43) for n joints (SPEC section 7), from the nominal ``M0(q)`` and
+    """``(tau, S)`` of eq. (43) for n joints (docs/mathematics.md section 6), from the nominal ``M0(q)`` and
     ``bias0 = C0 q' + G0``; ``gains.Gamma1`` and ``Gamma2`` have one entry per joint.
     ``||M0^-1||`` (spectral norm) is ``1 / lambda_min(M0)``, M0 being symmetric positive definite."""
     e1 = [x - y for x, y in zip(q, q_ref)]

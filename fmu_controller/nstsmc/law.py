@@ -9,7 +9,7 @@
   ``w = [s^T C1 diag(|e2|^(r-1)) M0^-1]^T``, which has lost the uncertainty gain.
   Feng 2002 scales the switching term by the bound: ``u1 = -w ||s|| ||A|| rho / ||w||^2``
   with ``A = r C1 diag(|e2|^(r-1)) M0^-1``, ``w = A^T s`` and
-  ``rho = b0 + b1 ||q|| + b2 ||q'||^2`` (SPEC section 3).  ``w = 0`` whenever
+  ``rho = b0 + b1 ||q|| + b2 ||q'||^2`` (docs/mathematics.md section 3).  ``w = 0`` whenever
   ``e2 = 0``; a small regulariser is added to ``||w||^2`` (and to ``||w||``).
 """
 import math
@@ -35,7 +35,7 @@ class NSTSMCGains(NamedTuple):
 
 
 def control_torque(q, dq, q_ref, dq_ref, ddq_ref, gains, M0, bias0, form=FENG):
-    """``(tau, s)`` of eqs. (41)-(42) for n joints (SPEC section 7), from the nominal ``M0(q)`` and
+    """``(tau, s)`` of eqs. (41)-(42) for n joints (docs/mathematics.md section 6), from the nominal ``M0(q)`` and
     ``bias0 = C0 q' + G0``; ``gains.C1`` has one entry per joint."""
     r = gains.mu2 / gains.mu1
     c1 = gains.C1

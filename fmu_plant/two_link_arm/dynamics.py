@@ -1,4 +1,4 @@
-"""Rigid two-link arm: paper eq. (40), Table 1 (SPEC section 1), in plain Python.
+"""Rigid two-link arm: paper eq. (40), Table 1 (docs/mathematics.md section 1), in plain Python.
 
 ``M(q) q'' + C(q, q') q' + G(q) = tau + d(t)``.  M, C and G are linear in six
 parameter groups (:class:`ArmConstants`), computed once from the physical

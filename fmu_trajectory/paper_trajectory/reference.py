@@ -1,4 +1,4 @@
-"""The reference trajectory of Section 4 (SPEC section 1), analytic."""
+"""The reference trajectory of Section 4 (docs/mathematics.md section 1), analytic."""
 import math
 
 

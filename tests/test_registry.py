@@ -50,3 +50,14 @@ def test_the_readme_and_the_fmus_page_list_every_model():
         table = text[text.index("## The FMUs"):text.index(end)]
         rows = re.findall(r"^\| `(\w+)` \| (plant|controller|reference) \|", table, re.MULTILINE)
         assert rows == [(m.name, m.role) for m in models.MODELS], page
+
+
+def test_the_test_index_names_every_module_and_only_test_files_that_exist():
+    index = (ROOT / "docs" / "tests.md").read_text()
+    listed = set(re.findall(r"^\| `([\w/]+\.py)` \|", index, re.MULTILINE))
+    modules = {str(p.relative_to(ROOT)) for package in ("fmu_common", "fmu_plant", "fmu_controller", "fmu_trajectory",
+                                                        "cosim", "ansftsmc")
+               for p in (ROOT / package).rglob("*.py") if p.name != "__init__.py"}
+    assert listed == modules
+    for name in set(re.findall(r"\btest_\w+", index)):
+        assert (ROOT / "tests" / f"{name}.py").is_file(), name

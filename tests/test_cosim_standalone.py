@@ -11,7 +11,7 @@ PROJECT = ("ansftsmc", "fmu_common", "fmu_plant", "fmu_controller", "fmu_traject
 
 
 def test_cosim_imports_nothing_of_the_project():
-    for path in sorted(COSIM.glob("*.py")):
+    for path in sorted(COSIM.rglob("*.py")):
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
                 [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else []
@@ -21,7 +21,9 @@ def test_cosim_imports_nothing_of_the_project():
 def test_cosim_imports_with_only_itself_on_the_path(tmp_path):
     # a copy of the package alone (its third-party dependencies from this environment)
     shutil.copytree(COSIM, tmp_path / "cosim", ignore=shutil.ignore_patterns("__pycache__"))
-    modules = sorted(f"cosim.{p.stem}" for p in COSIM.glob("*.py") if p.stem != "__init__")
+    modules = sorted(".".join(("cosim",) + p.relative_to(COSIM).with_suffix("").parts) for p in COSIM.rglob("*.py")
+                     if p.stem != "__init__")
+    assert "cosim.cross_check.validate" in modules
     code = (f"import sys; sys.path[:0] = [{str(tmp_path)!r}]; import importlib;"
             f"[importlib.import_module(m) for m in {modules!r}];"
             f"bad = sorted(m for m in sys.modules if m.split('.')[0] in {PROJECT!r}); print(bad)")

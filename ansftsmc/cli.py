@@ -1,7 +1,5 @@
 """The ``ansftsmc`` command line (also ``python -m ansftsmc``)."""
 import argparse
-import contextlib
-import os
 import signal
 import sys
 from pathlib import Path
@@ -227,42 +225,10 @@ def command_compare(args):
     return 0
 
 
-class Stopped(BaseException):
-    """SIGTERM (or SIGINT) received: stop the command, cleanly.
-
-    A BaseException, as KeyboardInterrupt: the ``except Exception`` of the libraries it
-    passes through (dask's, for one) must not take it for an error and go on.
-    """
-
-    def __init__(self, signum):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-@contextlib.contextmanager
-def _stop_on_signals():
-    """SIGINT and SIGTERM raise :class:`Stopped` (cleanup runs); a second one exits at once."""
-    received = []
-
-    def stop(signum, frame):
-        if received:
-            os._exit(128 + signum)
-        received.append(signum)
-        raise Stopped(signum)
-
-    previous = {number: signal.signal(number, stop) for number in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for number, handler in previous.items():
-            signal.signal(number, handler)
-
-
-def _study_spec(scenario, shipment, vary, grid, args):
-    """What the study is, as its journal records it: a resumed study must be this one."""
-    import dataclasses
+def _study_spec(scenario, vary, grid, args):
+    """What the study is, as its journal records it (with the FMUs by digest: a rebuilt FMU is another
+    study): a resumed study must be this one."""
     return {"scenario": scenario.name,
-            "system": dataclasses.asdict(shipment.system),     # FMUs by sha256: a rebuilt FMU is another study
             "vary": [{"name": v.name, "distribution": v.kind, "arguments": list(v.arguments)} for v in vary],
             "grid": [{"name": g.name, "values": list(g.values)} for g in grid],
             "samples": args.samples, "seed": args.seed,
@@ -273,10 +239,10 @@ def _study_spec(scenario, shipment, vary, grid, args):
 
 def command_sweep(args):
     from ansftsmc.study import tracking_evaluation, write_study
-    from cosim.cluster import ShippingError, ship
-    from cosim.journal import Journal, JournalError
+    from cosim.cluster import ShippingError
+    from cosim.journal import JournalError
     from cosim.scenario import ScenarioError
-    from cosim.sweep import Grid, SweepError, Vary, study_runs, sweep
+    from cosim.sweep import Grid, Interrupted, SweepError, Vary, run_study, study_runs
     from cosim.system import SystemDescriptionError, check_parameters, describe, nest
 
     try:
@@ -299,44 +265,26 @@ def command_sweep(args):
     except SystemDescriptionError as exc:
         raise ScenarioError(f"--vary/--grid: {exc}") from None
     runs = study_runs(vary, grid, args.samples, args.seed)
+    out = Path(args.out)
+    where = args.scheduler or (f"{args.workers} local worker process(es)" if args.workers else "this process")
+    progress = _Progress(args.quiet, "run")
+    log(f"{len(runs)} runs of {scenario.name} ({scenario.stop_time:g} s, h = {scenario.step_size:g} s) on {where}")
     try:
-        shipment = ship(scenario.system)      # the FMUs read once: they go to the workers as bytes
+        rows, series = run_study(scenario.system, runs, tracking_evaluation, out, _study_spec(scenario, vary, grid, args),
+                                 resume=args.resume, stop_time=scenario.stop_time, step_size=scenario.step_size,
+                                 start_time=scenario.start_time, master=scenario.master, workers=args.workers,
+                                 scheduler=args.scheduler, progress=progress, log=log)
     except ShippingError as exc:
         raise UserError(str(exc)) from None
-    out = Path(args.out)
-    journal_path = out / "journal.jsonl"
-    try:
-        journal = Journal(journal_path, _study_spec(scenario, shipment, vary, grid, args), runs, resume=args.resume)
     except JournalError as exc:
         raise UserError(f"--resume: {exc}; run without --resume to start the study afresh") from None
-    where = args.scheduler or (f"{args.workers} local worker process(es)" if args.workers else "this process")
-    if journal.resumed:
-        log(f"resuming {journal_path}: {len(journal.done)} of {len(runs)} runs done,"
-            f" {len(runs) - len(journal.done)} to run")
-    elif args.resume:
-        log(f"--resume: no journal in {out}: starting the study")
-    elif journal.replaced:
-        log(f"{journal_path}: the journal of an unfinished study ({journal.replaced} runs) is replaced;"
-            " --resume would have finished it")
-    log(f"{len(runs)} runs of {scenario.name} ({scenario.stop_time:g} s, h = {scenario.step_size:g} s) on {where}")
-    progress = _Progress(args.quiet, "run")
-    try:
-        with _stop_on_signals():
-            rows, series = sweep(shipment, runs, tracking_evaluation, stop_time=scenario.stop_time,
-                                 step_size=scenario.step_size, start_time=scenario.start_time,
-                                 master=scenario.master, workers=args.workers, scheduler=args.scheduler,
-                                 progress=progress, journal=journal)
-    except ShippingError as exc:
-        raise UserError(str(exc)) from None
-    except (Stopped, KeyboardInterrupt) as exc:
+    except Interrupted as exc:
         progress.close()
-        signum = exc.signum if isinstance(exc, Stopped) else signal.SIGINT
-        print(f"ansftsmc sweep: stopped by {signal.Signals(signum).name}: {len(journal.finished)} of {len(runs)}"
-              f" runs are in {journal_path}; the same command with --resume runs the others", file=sys.stderr)
-        return 128 + signum
+        print(f"ansftsmc sweep: stopped by {signal.Signals(exc.signum).name}: {exc.finished} of {exc.total}"
+              f" runs are in {exc.journal_path}; the same command with --resume runs the others", file=sys.stderr)
+        return 128 + exc.signum
     finally:
         progress.close()
-        journal.close()
     names = [spec.name for spec in [*grid, *vary]]
     summary = write_study(rows, series, out, scenario.stop_time, names)
     failed = [r for r in rows if r["error"]]

@@ -19,6 +19,7 @@ import logging
 import math
 import os
 import re
+import signal
 import tempfile
 import uuid
 from dataclasses import dataclass
@@ -26,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cosim.master import CosimError, Simulation
-from cosim.signals import held
+from cosim.signals import Stopped, held, stop_on_signals
 from cosim.system import GAUSS_SEIDEL, System, SystemDescriptionError, check_run, nest, split_name
 
 _DISTRIBUTION = re.compile(r"^\s*(uniform|normal|choice)\s*\((.*)\)\s*$")
@@ -369,3 +370,51 @@ def write_summary(summary, path):
         writer = csv.DictWriter(f, fieldnames=list(summary[0]) if summary else ["metric"])
         writer.writeheader()
         writer.writerows(summary)
+
+
+class Interrupted(Exception):
+    """A study stopped by SIGINT or SIGTERM: ``signum``, the ``finished`` runs of ``total`` are in
+    the journal at ``journal_path`` (the same study with ``resume=True`` runs the others)."""
+
+    def __init__(self, signum, finished, total, journal_path):
+        super().__init__(f"stopped by {signal.Signals(signum).name}: {finished} of {total} runs are in {journal_path}")
+        self.signum, self.finished, self.total, self.journal_path = signum, finished, total, journal_path
+
+
+def run_study(system, runs, evaluate, out, spec, resume=False, stop_time=10.0, step_size=1e-3, start_time=0.0,
+              master=GAUSS_SEIDEL, workers=2, scheduler=None, progress=None, log=print):
+    """Run a study that survives what happens to long jobs; return ``(rows, series)`` as :func:`sweep`.
+
+    The FMUs are read once and go to the workers as bytes (:func:`cosim.cluster.ship`); every finished
+    run is in ``out/journal.jsonl`` as it arrives, with ``spec`` (what the study is, with the FMUs by
+    digest), and ``resume=True`` runs only the runs of the same study that the journal lacks; SIGINT
+    and SIGTERM stop it cleanly (:class:`Interrupted`), a second signal at once.  Raises
+    :class:`cosim.cluster.ShippingError` and :class:`cosim.journal.JournalError` (a journal of
+    another study, with ``resume``).
+    """
+    import dataclasses
+    from pathlib import Path
+
+    from cosim.cluster import ship
+    from cosim.journal import Journal
+
+    shipment = ship(system)
+    journal_path = Path(out) / "journal.jsonl"
+    journal = Journal(journal_path, {**spec, "system": dataclasses.asdict(shipment.system)}, runs, resume=resume)
+    if journal.resumed:
+        log(f"resuming {journal_path}: {len(journal.done)} of {len(runs)} runs done,"
+            f" {len(runs) - len(journal.done)} to run")
+    elif resume:
+        log(f"--resume: no journal in {out}: starting the study")
+    elif journal.replaced:
+        log(f"{journal_path}: the journal of an unfinished study ({journal.replaced} runs) is replaced;"
+            " --resume would have finished it")
+    try:
+        with stop_on_signals():
+            return sweep(shipment, runs, evaluate, stop_time=stop_time, step_size=step_size, start_time=start_time,
+                         master=master, workers=workers, scheduler=scheduler, progress=progress, journal=journal)
+    except (Stopped, KeyboardInterrupt) as exc:
+        signum = exc.signum if isinstance(exc, Stopped) else signal.SIGINT
+        raise Interrupted(signum, len(journal.finished), len(runs), journal_path) from None
+    finally:
+        journal.close()

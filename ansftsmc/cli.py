@@ -140,13 +140,20 @@ def command_build(args):
 
 
 def _build_for(args, log):
-    """Build the two-link FMUs, and a shipped robot's when the scenario is named after it (``run ur5``)."""
+    """Build the two-link FMUs, and a shipped robot's when the scenario is named after it (``run ur5``).
+    They run here, in this Python: where this machine cannot make self-contained FMUs (no shared
+    libpython, no headers), lean ones do, with a note."""
+    from ansftsmc import runtime
     from ansftsmc.build import build_all
     from ansftsmc.robots import build_robot, shipped_urdf
-    build_all(args.build_dir, log=log, self_contained=not args.lean)
+    self_contained = not args.lean
+    if self_contained and runtime.available() is not None:
+        log(f"note: building lean FMUs ({runtime.available()}); they run in this Python as well")
+        self_contained = False
+    build_all(args.build_dir, log=log, self_contained=self_contained)
     urdf = shipped_urdf(args.scenario)
     if urdf is not None:
-        build_robot(urdf, args.build_dir, name=args.scenario.upper(), log=log, self_contained=not args.lean)
+        build_robot(urdf, args.build_dir, name=args.scenario.upper(), log=log, self_contained=self_contained)
 
 
 def command_run(args):

@@ -80,3 +80,17 @@ def test_compare_command_writes_metrics_and_figures(fmu_dir, tmp_path):
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "o" / "metrics.md").is_file() and (tmp_path / "o" / "metrics.csv").is_file()
     assert list((tmp_path / "o").glob("*.png"))
+
+
+def test_run_falls_back_to_lean_fmus_where_a_runtime_cannot_be_made(tmp_path, monkeypatch):
+    # a machine whose Python has no shared libpython (Debian's without -dev): `run` still runs the
+    # paper (in this Python), with a note; `build` without --lean says what is missing
+    from ansftsmc import cli, runtime
+    monkeypatch.setattr(runtime, "available", lambda: "the build's Python has no shared libpython (test)")
+    lines = []
+    args = cli.make_parser().parse_args(["run", "--build-dir", str(tmp_path / "fmus"), "--no-plots", "-q"])
+    cli._build_for(args, lines.append)
+    assert any("building lean FMUs (the build's Python has no shared libpython (test))" in line for line in lines)
+    from fmpy import read_model_description
+    assert read_model_description(str(tmp_path / "fmus" / "ANSFTSMC.fmu")).coSimulation.needsExecutionTool
+    assert cli.main(["build", "--build-dir", str(tmp_path / "other"), "-q"]) == 2

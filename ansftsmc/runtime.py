@@ -18,12 +18,16 @@ from pathlib import Path
 
 from ansftsmc import elf
 
-#: libraries every glibc system has (glibc's own, and GCC's C++ runtime, which pythonfmu's binary needs)
+#: libraries every glibc system has (glibc's own, and GCC's C++ runtime, which pythonfmu's binary needs);
+#: a copy of one of glibc's would be tied to the build's glibc (libresolv needs its GLIBC_PRIVATE symbols)
 SYSTEM_LIBRARIES = frozenset({"libc.so.6", "libm.so.6", "libdl.so.2", "libpthread.so.0", "librt.so.1",
-                              "libutil.so.1", "ld-linux-x86-64.so.2", "libstdc++.so.6", "libgcc_s.so.1"})
+                              "libutil.so.1", "ld-linux-x86-64.so.2", "libstdc++.so.6", "libgcc_s.so.1",
+                              "libresolv.so.2", "libanl.so.1", "libnsl.so.1", "libBrokenLocale.so.1", "libmvec.so.1",
+                              "libthread_db.so.1", "libc_malloc_debug.so.0", "libmemusage.so", "libpcprofile.so",
+                              "libnss_files.so.2", "libnss_dns.so.2", "libnss_compat.so.2", "libnss_hesiod.so.2"})
 #: the codecs CPython's start-up and UTF-8 mode use, which it imports by name (not by an import statement)
 START_UP_MODULES = ("encodings", "encodings.aliases", "encodings.utf_8", "encodings.ascii", "encodings.latin_1",
-                    "encodings.utf_8_sig")
+                    "encodings.utf_8_sig", "io", "abc")   # (io and abc: frozen from CPython 3.11 on, files before)
 #: except clauses after which an import is a fallback (not needed when the import it replaces is there)
 _IMPORT_ERRORS = {"ImportError", "ModuleNotFoundError"}
 
@@ -72,14 +76,24 @@ def _find(name, own):
     return None
 
 
+def _is_main_block(node):
+    """``if __name__ == "__main__":``, which importing the module does not run."""
+    test = node.test if isinstance(node, ast.If) else None
+    return (isinstance(test, ast.Compare) and isinstance(test.left, ast.Name) and test.left.id == "__name__"
+            and len(test.comparators) == 1 and isinstance(test.comparators[0], ast.Constant)
+            and test.comparators[0].value == "__main__")
+
+
 def _module_level(tree):
-    """The nodes of ``tree`` outside function bodies (what importing the module runs)."""
+    """The nodes of ``tree`` outside function bodies and ``__main__`` blocks (what importing the
+    module runs)."""
     pending = [tree]
     while pending:
         node = pending.pop()
         yield node
         pending.extend(child for child in ast.iter_child_nodes(node)
-                       if not isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)))
+                       if not isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
+                       and not _is_main_block(child))
 
 
 @functools.lru_cache(maxsize=None)
@@ -155,9 +169,9 @@ def closure(own, entries):
             package = prefix if path.name == "__init__.py" else prefix.rpartition(".")[0]
             required, fallbacks = _imports(str(path), package, kind == "own")
             pending.extend(required)
+            # (a try's own imports are among the required ones already, where they run)
             for tried, fallback in fallbacks:
-                pending.extend(tried)
-                if not all(_find(n, own) is not None or _find(n.rpartition(".")[0], own) is not None
+                if not all(_find(n, own) is not None or ("." in n and _find(n.rpartition(".")[0], own) is not None)
                            for n in tried):
                     pending.extend(fallback)
     return found

@@ -176,6 +176,128 @@ def read_fmucheck_output(path):
     return Table(names, np.array([[float(x) for x in r] for r in rows[1:]], dtype=np.float64))
 
 
+def _check_layout(folder, m, problems):
+    """The folder's place in the tree, and no notCompliant marker."""
+    segments = folder.parts[-7:]
+    if segments[1] != FMI_VERSION or segments[2] != FMI_TYPE or segments[3] not in PLATFORMS:
+        problems.append(f"the folder is not fmus/2.0/cs/<platform>/<tool>/<version>/{m} with a platform of"
+                        f" {', '.join(PLATFORMS)}: fmpy's validator skips it")
+    if (folder / NOT_COMPLIANT).exists():
+        problems.append(f"{NOT_COMPLIANT} is present: it marks the FMU as not compliant and fmpy's validator"
+                        " then skips its checks")
+
+
+def _check_reference(folder, m, experiment, variables, problems):
+    """``<Model>_ref.csv``: readable, at most 10 columns, of the FMU's variables, over the experiment;
+    the table or None."""
+    try:
+        reference = read_table(folder / f"{m}_ref.csv")
+    except (OSError, TableError) as exc:
+        problems.append(f"{m}_ref.csv: {exc}")
+        return None
+    if len(reference.names) > MAX_REFERENCE_VARIABLES + 1:
+        problems.append(f"{m}_ref.csv has {len(reference.names) - 1} variables; the rules recommend at most 10"
+                        f" (a tree written here keeps {MAX_REFERENCE_VARIABLES} and time)")
+    for name in reference.names[1:]:
+        if name not in variables:
+            problems.append(f"{m}_ref.csv: {name} is not a variable of the model description")
+    if reference.time[0] > experiment.start_time or reference.time[-1] < experiment.stop_time:
+        problems.append(f"{m}_ref.csv covers [{reference.time[0]:g}, {reference.time[-1]:g}] s, not StartTime"
+                        f" {experiment.start_time:g} to StopTime {experiment.stop_time:g}")
+    return reference
+
+
+def _check_inputs(folder, m, md, experiment, variables, problems, notes):
+    """``<Model>_in.csv``: there exactly when the FMU has inputs, one column per input, one row per
+    communication point, readable by fmuCheck; the table or None."""
+    inputs = [v.name for v in input_variables(md)]
+    in_path = folder / f"{m}_in.csv"
+    if inputs and not in_path.is_file():
+        problems.append(f"the FMU has inputs ({', '.join(inputs)}) but there is no {m}_in.csv")
+        return None
+    if not inputs:
+        if in_path.is_file():
+            problems.append(f"{m}_in.csv is present but the FMU has no inputs")
+        return None
+    try:
+        table = read_table(in_path)
+    except (OSError, TableError) as exc:
+        problems.append(f"{m}_in.csv: {exc}")
+        return None
+    columns = table.names[1:]
+    missing = [n for n in inputs if n not in columns]
+    extra = [n for n in columns if n not in inputs]
+    if missing:
+        problems.append(f"{m}_in.csv has no column for the inputs {', '.join(missing)}")
+    if extra:
+        problems.append(f"{m}_in.csv: {', '.join(extra)} are not inputs of the model description")
+    if np.any(np.diff(table.time) == 0):
+        problems.append(f"{m}_in.csv has a duplicated time: importers disagree there (fmpy takes the"
+                        " later row, fmuCheck the earlier one)")
+    times = experiment.times()
+    if len(table.time) != len(times) or np.any(table.time != times):
+        problems.append(f"{m}_in.csv: the rows are not the {len(times)} communication points StartTime +"
+                        " k*StepSize, so importers would interpolate between rows")
+    problems += [f"{m}_in.csv: {p}" for p in fmucheck_input_problems(in_path, md)]
+    for variable in (variables[n] for n in columns if n in variables):
+        if variable.variability == "discrete" and variable.type == "Real":
+            notes.append(f"{variable.name} is a discrete input: importers hold it instead of interpolating")
+    return table
+
+
+def _check_fmpy_reads(folder, m, table, reference, problems):
+    """fmpy's own CSV reader reads the names of both tables as they are."""
+    from fmpy.util import read_csv as fmpy_read_csv
+    for path, ours in ((folder / f"{m}_in.csv", table), (folder / f"{m}_ref.csv", reference)):
+        if ours is None:
+            continue
+        try:
+            names = list(fmpy_read_csv(str(path)).dtype.names)
+        except Exception as exc:
+            problems.append(f"{path.name}: fmpy.util.read_csv cannot read it: {exc}")
+            continue
+        if names != ours.names:
+            problems.append(f"{path.name}: fmpy.util.read_csv reads the names as {names}")
+
+
+def _replay(fmu, m, experiment, table, reference, tolerance, report):
+    """fmpy's simulate_fmu of the FMU on its inputs, against its reference; False if it did not run."""
+    from fmpy import simulate_fmu
+    try:
+        result = simulate_fmu(str(fmu), start_time=experiment.start_time, stop_time=experiment.stop_time,
+                              output_interval=experiment.step_size, step_size=experiment.step_size,
+                              relative_tolerance=experiment.rel_tol, fmi_type="CoSimulation",
+                              input=table.structured() if table is not None else None,
+                              output=reference.names[1:])
+    except Exception as exc:
+        report.problems.append(f"fmpy.simulate_fmu of {m}.fmu failed: {exc}")
+        return False
+    found, worst = _differences(result["time"], {n: result[n] for n in result.dtype.names[1:]}, reference,
+                                tolerance, f"fmpy {_fmpy_version()} replay")
+    report.problems += found
+    if not found:
+        report.summary = (f"fmpy {_fmpy_version()} replay{' of ' + m + '_in.csv' if table is not None else ''}:"
+                          f" {len(reference.time)} rows x {len(reference.names) - 1} variables,"
+                          f" max |diff| {worst:.3g}")
+    return True
+
+
+def _check_fmucheck_result(folder, m, reference, tolerance, problems, notes):
+    """A ``<Model>_cc.csv`` written by fmuCheck, if there is one, against the reference."""
+    cc_path = folder / f"{m}_cc.csv"
+    if not cc_path.is_file():
+        return
+    try:
+        cc = read_fmucheck_output(cc_path)
+        found, worst = _differences(cc.time, {n: cc.column(n) for n in cc.names[1:]}, reference, tolerance,
+                                    f"{m}_cc.csv")
+    except Exception as exc:
+        found, worst = [f"{m}_cc.csv cannot be read: {exc}"], 0.0
+    problems += found
+    if not found:
+        notes.append(f"{m}_cc.csv (fmuCheck's result): {len(cc.time)} rows, max |diff| {worst:.3g}")
+
+
 def validate_folder(folder, tolerance=TOLERANCE, simulate=True):
     """Check one model folder of a cross-check tree; return a :class:`FolderReport`."""
     from fmpy import read_model_description
@@ -186,13 +308,7 @@ def validate_folder(folder, tolerance=TOLERANCE, simulate=True):
     problems, notes = report.problems, report.notes
     m = folder.name
     fmu = folder / f"{m}.fmu"
-    segments = folder.parts[-7:]
-    if segments[1] != FMI_VERSION or segments[2] != FMI_TYPE or segments[3] not in PLATFORMS:
-        problems.append(f"the folder is not fmus/2.0/cs/<platform>/<tool>/<version>/{m} with a platform of"
-                        f" {', '.join(PLATFORMS)}: fmpy's validator skips it")
-    if (folder / NOT_COMPLIANT).exists():
-        problems.append(f"{NOT_COMPLIANT} is present: it marks the FMU as not compliant and fmpy's validator"
-                        " then skips its checks")
+    _check_layout(folder, m, problems)
     if not fmu.is_file():
         problems.append(f"no {m}.fmu")
         return report
@@ -207,106 +323,24 @@ def validate_folder(folder, tolerance=TOLERANCE, simulate=True):
         return report
     if not any((folder / name).is_file() for name in README_NAMES):
         problems.append(f"no {README} (or ReadMe.md) describing the FMU")
-    opt_path = folder / f"{m}_ref.opt"
     try:
-        experiment = Experiment.read(opt_path)
+        experiment = Experiment.read(folder / f"{m}_ref.opt")
     except Exception as exc:
         problems.append(f"{m}_ref.opt: {exc}")
         return report
     variables = {v.name: v for v in md.modelVariables}
-    inputs = [v.name for v in input_variables(md)]
-
-    ref_path = folder / f"{m}_ref.csv"
-    try:
-        reference = read_table(ref_path)
-    except (OSError, TableError) as exc:
-        problems.append(f"{m}_ref.csv: {exc}")
+    reference = _check_reference(folder, m, experiment, variables, problems)
+    if reference is None:
         return report
-    if len(reference.names) > MAX_REFERENCE_VARIABLES + 1:
-        problems.append(f"{m}_ref.csv has {len(reference.names) - 1} variables; the rules recommend at most 10"
-                        f" (a tree written here keeps {MAX_REFERENCE_VARIABLES} and time)")
-    for name in reference.names[1:]:
-        if name not in variables:
-            problems.append(f"{m}_ref.csv: {name} is not a variable of the model description")
-    if reference.time[0] > experiment.start_time or reference.time[-1] < experiment.stop_time:
-        problems.append(f"{m}_ref.csv covers [{reference.time[0]:g}, {reference.time[-1]:g}] s, not StartTime"
-                        f" {experiment.start_time:g} to StopTime {experiment.stop_time:g}")
-
-    in_path = folder / f"{m}_in.csv"
-    table = None
-    if inputs and not in_path.is_file():
-        problems.append(f"the FMU has inputs ({', '.join(inputs)}) but there is no {m}_in.csv")
-    elif not inputs and in_path.is_file():
-        problems.append(f"{m}_in.csv is present but the FMU has no inputs")
-    elif inputs:
-        try:
-            table = read_table(in_path)
-        except (OSError, TableError) as exc:
-            problems.append(f"{m}_in.csv: {exc}")
-        if table is not None:
-            columns = table.names[1:]
-            missing = [n for n in inputs if n not in columns]
-            extra = [n for n in columns if n not in inputs]
-            if missing:
-                problems.append(f"{m}_in.csv has no column for the inputs {', '.join(missing)}")
-            if extra:
-                problems.append(f"{m}_in.csv: {', '.join(extra)} are not inputs of the model description")
-            if np.any(np.diff(table.time) == 0):
-                problems.append(f"{m}_in.csv has a duplicated time: importers disagree there (fmpy takes the"
-                                " later row, fmuCheck the earlier one)")
-            times = experiment.times()
-            if len(table.time) != len(times) or np.any(table.time != times):
-                problems.append(f"{m}_in.csv: the rows are not the {len(times)} communication points StartTime +"
-                                " k*StepSize, so importers would interpolate between rows")
-            problems += [f"{m}_in.csv: {p}" for p in fmucheck_input_problems(in_path, md)]
-            for variable in (variables[n] for n in columns if n in variables):
-                if variable.variability == "discrete" and variable.type == "Real":
-                    notes.append(f"{variable.name} is a discrete input: importers hold it instead of interpolating")
+    table = _check_inputs(folder, m, md, experiment, variables, problems, notes)
     if not experiment.time_grid_is_exact():
         notes.append(f"StepSize {experiment.step_size!r} is not exact in floating point: an importer that adds"
                      " it step by step (fmuCheck) drifts off the rows of the input file and interpolates between"
                      " them, and (k+1)*h - k*h, fmpy's step, differs from h in the last bits")
-    from fmpy.util import read_csv as fmpy_read_csv
-    for path, ours in ((in_path, table), (ref_path, reference)):
-        if ours is None:
-            continue
-        try:
-            names = list(fmpy_read_csv(str(path)).dtype.names)
-        except Exception as exc:
-            problems.append(f"{path.name}: fmpy.util.read_csv cannot read it: {exc}")
-            continue
-        if names != ours.names:
-            problems.append(f"{path.name}: fmpy.util.read_csv reads the names as {names}")
-
-    if simulate and not problems:
-        from fmpy import simulate_fmu
-        try:
-            result = simulate_fmu(str(fmu), start_time=experiment.start_time, stop_time=experiment.stop_time,
-                                  output_interval=experiment.step_size, step_size=experiment.step_size,
-                                  relative_tolerance=experiment.rel_tol, fmi_type="CoSimulation",
-                                  input=table.structured() if table is not None else None,
-                                  output=reference.names[1:])
-        except Exception as exc:
-            problems.append(f"fmpy.simulate_fmu of {m}.fmu failed: {exc}")
-            return report
-        found, worst = _differences(result["time"], {n: result[n] for n in result.dtype.names[1:]}, reference,
-                                    tolerance, f"fmpy {_fmpy_version()} replay")
-        problems += found
-        if not found:
-            report.summary = (f"fmpy {_fmpy_version()} replay{' of ' + m + '_in.csv' if table is not None else ''}:"
-                              f" {len(reference.time)} rows x {len(reference.names) - 1} variables,"
-                              f" max |diff| {worst:.3g}")
-    cc_path = folder / f"{m}_cc.csv"
-    if cc_path.is_file():
-        try:
-            cc = read_fmucheck_output(cc_path)
-            found, worst = _differences(cc.time, {n: cc.column(n) for n in cc.names[1:]}, reference, tolerance,
-                                        f"{m}_cc.csv")
-        except Exception as exc:
-            found, worst = [f"{m}_cc.csv cannot be read: {exc}"], 0.0
-        problems += found
-        if not found:
-            notes.append(f"{m}_cc.csv (fmuCheck's result): {len(cc.time)} rows, max |diff| {worst:.3g}")
+    _check_fmpy_reads(folder, m, table, reference, problems)
+    if simulate and not problems and not _replay(fmu, m, experiment, table, reference, tolerance, report):
+        return report
+    _check_fmucheck_result(folder, m, reference, tolerance, problems, notes)
     return report
 
 

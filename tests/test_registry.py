@@ -61,3 +61,17 @@ def test_the_test_index_names_every_module_and_only_test_files_that_exist():
     assert listed == modules
     for name in set(re.findall(r"\btest_\w+", index)):
         assert (ROOT / "tests" / f"{name}.py").is_file(), name
+
+
+def test_a_robots_fmus_are_classes_that_take_a_robot():
+    # the arm and the trajectory of a URDF build are their robot classes (with a ``robot`` the build
+    # sets), not the two-link ones; a controller is its two-link class, behind RobotController
+    import importlib
+
+    from fmu_controller.sampled import SampledController
+    for suffix, (module, class_name, is_controller) in ROBOT_MODELS.items():
+        cls = getattr(importlib.import_module(module), class_name)
+        if is_controller:
+            assert issubclass(cls, SampledController) and not hasattr(cls, "robot"), suffix
+        else:
+            assert "robot" in vars(cls) and vars(cls)["robot"] is None, suffix

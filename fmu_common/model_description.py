@@ -58,17 +58,33 @@ def build_model_description(slave):
         "canSerializeFMUstate": "true",
         "providesDirectionalDerivative": "false",
     })
-
     real_types = sorted({v.declared_type for v in slave.variables if v.base_type == "Real"})
-    units = sorted({REAL_TYPES[t][1] for t in real_types})
+    _unit_definitions(root, real_types)
+    _type_definitions(root, real_types, slave.variables)
+    categories = SubElement(root, "LogCategories")
+    for category, description in slave.log_categories.items():
+        SubElement(categories, "Category", {"name": category, "description": description})
+    SubElement(root, "DefaultExperiment", dict(slave.default_experiment_values))
+    model_variables = SubElement(root, "ModelVariables")
+    for variable in slave.variables:
+        _scalar_variable(model_variables, variable)
+    _model_structure(root, slave)
+    return root
+
+
+def _unit_definitions(root, real_types):
+    """The units of the Real types, with their SI base units and display units."""
     unit_definitions = SubElement(root, "UnitDefinitions")
-    for unit in units:
+    for unit in sorted({REAL_TYPES[t][1] for t in real_types}):
         exponents, display_units = UNITS[unit]
         unit_element = SubElement(unit_definitions, "Unit", {"name": unit})
         SubElement(unit_element, "BaseUnit", {k: str(e) for k, e in exponents.items()})
         for display, factor in display_units:
             SubElement(unit_element, "DisplayUnit", {"name": display, "factor": repr(factor)})
 
+
+def _type_definitions(root, real_types, variables):
+    """A SimpleType per Real type (quantity, unit) and per enumeration."""
     type_definitions = SubElement(root, "TypeDefinitions")
     for type_name in real_types:
         quantity, unit, display_unit = REAL_TYPES[type_name]
@@ -77,10 +93,7 @@ def build_model_description(slave):
         if display_unit:
             attributes["displayUnit"] = display_unit
         SubElement(simple, "Real", attributes)
-    enumerations = {}
-    for variable in slave.variables:
-        if variable.enumeration is not None:
-            enumerations[variable.declared_type] = variable.enumeration
+    enumerations = {v.declared_type: v.enumeration for v in variables if v.enumeration is not None}
     for type_name, items in sorted(enumerations.items()):
         simple = SubElement(type_definitions, "SimpleType", {"name": type_name})
         enumeration = SubElement(simple, "Enumeration")
@@ -88,70 +101,67 @@ def build_model_description(slave):
             SubElement(enumeration, "Item", {"name": item, "value": str(index),
                                              "description": description})
 
-    categories = SubElement(root, "LogCategories")
-    for category, description in slave.log_categories.items():
-        SubElement(categories, "Category", {"name": category, "description": description})
 
-    SubElement(root, "DefaultExperiment", dict(slave.default_experiment_values))
+def _scalar_variable(model_variables, variable):
+    """One ScalarVariable: its attributes, then its type element with unit, bounds and start."""
+    attributes = {"name": variable.name, "valueReference": str(variable.value_reference),
+                  "description": variable.description, "causality": variable.causality,
+                  "variability": variable.variability}
+    if variable.causality == "output":
+        attributes["initial"] = "calculated"
+    elif variable.causality == "parameter":
+        attributes["initial"] = "exact"
+    scalar = SubElement(model_variables, "ScalarVariable", attributes)
+    if variable.base_type == "Real":
+        quantity, unit, display_unit = REAL_TYPES[variable.declared_type]
+        type_attributes = {"declaredType": variable.declared_type, "unit": unit}
+        if display_unit:
+            type_attributes["displayUnit"] = display_unit
+        if variable.valid is not None:
+            # FMI min/max are closed bounds; an open end is checked strictly by the FMU.
+            if variable.valid.low is not None:
+                type_attributes["min"] = xml_number(variable.valid.low)
+            if variable.valid.high is not None:
+                type_attributes["max"] = xml_number(variable.valid.high)
+        if variable.causality != "output":
+            type_attributes["start"] = xml_number(variable.start)
+        SubElement(scalar, "Real", type_attributes)
+    elif variable.base_type == "Integer" and variable.enumeration is not None:
+        SubElement(scalar, "Enumeration", {"declaredType": variable.declared_type,
+                                           "start": str(variable.start)})
+    elif variable.base_type == "Integer":
+        type_attributes = {}
+        if variable.valid is not None:
+            if variable.valid.low is not None:
+                type_attributes["min"] = str(int(variable.valid.low))
+            if variable.valid.high is not None:
+                type_attributes["max"] = str(int(variable.valid.high))
+        type_attributes["start"] = str(variable.start)
+        SubElement(scalar, "Integer", type_attributes)
+    else:
+        SubElement(scalar, "Boolean", {"start": "true" if variable.start else "false"})
 
-    model_variables = SubElement(root, "ModelVariables")
-    outputs = []
-    for index, variable in enumerate(slave.variables, start=1):
-        attributes = {"name": variable.name, "valueReference": str(variable.value_reference),
-                      "description": variable.description, "causality": variable.causality,
-                      "variability": variable.variability}
-        if variable.causality == "output":
-            attributes["initial"] = "calculated"
-            outputs.append(index)
-        elif variable.causality == "parameter":
-            attributes["initial"] = "exact"
-        scalar = SubElement(model_variables, "ScalarVariable", attributes)
-        if variable.base_type == "Real":
-            quantity, unit, display_unit = REAL_TYPES[variable.declared_type]
-            type_attributes = {"declaredType": variable.declared_type, "unit": unit}
-            if display_unit:
-                type_attributes["displayUnit"] = display_unit
-            if variable.valid is not None:
-                # FMI min/max are closed bounds; an open end is checked strictly by the FMU.
-                if variable.valid.low is not None:
-                    type_attributes["min"] = xml_number(variable.valid.low)
-                if variable.valid.high is not None:
-                    type_attributes["max"] = xml_number(variable.valid.high)
-            if variable.causality != "output":
-                type_attributes["start"] = xml_number(variable.start)
-            SubElement(scalar, "Real", type_attributes)
-        elif variable.base_type == "Integer" and variable.enumeration is not None:
-            SubElement(scalar, "Enumeration", {"declaredType": variable.declared_type,
-                                               "start": str(variable.start)})
-        elif variable.base_type == "Integer":
-            type_attributes = {}
-            if variable.valid is not None:
-                if variable.valid.low is not None:
-                    type_attributes["min"] = str(int(variable.valid.low))
-                if variable.valid.high is not None:
-                    type_attributes["max"] = str(int(variable.valid.high))
-            type_attributes["start"] = str(variable.start)
-            SubElement(scalar, "Integer", type_attributes)
-        else:
-            SubElement(scalar, "Boolean", {"start": "true" if variable.start else "false"})
 
+def _model_structure(root, slave):
+    """Outputs (no direct feedthrough) and InitialUnknowns with the dependencies the model declares."""
     structure = SubElement(root, "ModelStructure")
-    if outputs:
-        # Outputs of these co-simulation slaves change only in fmi2DoStep: no direct feedthrough.
-        outputs_element = SubElement(structure, "Outputs")
-        for index in outputs:
-            SubElement(outputs_element, "Unknown", {"index": str(index), "dependencies": ""})
-        # After initialisation each output depends on the knowns its model declares
-        # (FmuSlave.set_initial_dependencies): "" = on none of them; an output whose model
-        # declares nothing is written without the attribute, i.e. as depending on all knowns.
-        # Hosts that order initialisation by these (OMSimulator) then see no algebraic loop
-        # where there is none (an arm's initial q depends on q_start, not on its torque input).
-        initial = SubElement(structure, "InitialUnknowns")
-        position = {id(v): i for i, v in enumerate(slave.variables, start=1)}
-        for index in outputs:
-            attributes = {"index": str(index)}
-            knowns = slave.initial_dependency_variables(slave.variables[index - 1])
-            if knowns is not None:
-                attributes["dependencies"] = " ".join(str(position[id(v)]) for v in knowns)
-            SubElement(initial, "Unknown", attributes)
-    return root
+    outputs = [index for index, v in enumerate(slave.variables, start=1) if v.causality == "output"]
+    if not outputs:
+        return
+    # Outputs of these co-simulation slaves change only in fmi2DoStep: no direct feedthrough.
+    outputs_element = SubElement(structure, "Outputs")
+    for index in outputs:
+        SubElement(outputs_element, "Unknown", {"index": str(index), "dependencies": ""})
+    # After initialisation each output depends on the knowns its model declares
+    # (FmuSlave.set_initial_dependencies): "" = on none of them; an output whose model
+    # declares nothing is written without the attribute, i.e. as depending on all knowns.
+    # Hosts that order initialisation by these (OMSimulator) then see no algebraic loop
+    # where there is none (an arm's initial q depends on q_start, not on its torque input).
+    initial = SubElement(structure, "InitialUnknowns")
+    position = {id(v): i for i, v in enumerate(slave.variables, start=1)}
+    for index in outputs:
+        attributes = {"index": str(index)}
+        knowns = slave.initial_dependency_variables(slave.variables[index - 1])
+        if knowns is not None:
+            attributes["dependencies"] = " ".join(str(position[id(v)]) for v in knowns)
+        SubElement(initial, "Unknown", attributes)

@@ -244,16 +244,8 @@ def _merge(parts):
     return mass, com, inertia
 
 
-def urdf_to_dict(source, gravity=None, armature=None):
-    """The :class:`RobotModel` dict of a URDF (see :func:`load_urdf`)."""
-    text, name = _read_source(source)
-    reader = _Reader(name)
-    root = _parse_xml(text, name)
-    if root.tag != "robot":
-        raise reader.error(root, "the root element is not <robot>: this is not a URDF")
-    for element in root.iter():
-        if element.tag.startswith("xacro:"):
-            raise reader.error(element, "this is an unexpanded xacro file: run `xacro` on it first")
+def _links(reader, root):
+    """{name: element} of the <link>s: named, each once, at least one."""
     links = {}
     for link in root.findall("link"):
         link_name = link.attrib.get("name")
@@ -264,6 +256,13 @@ def urdf_to_dict(source, gravity=None, armature=None):
         links[link_name] = link
     if not links:
         raise reader.error(root, "has no <link>")
+    return links
+
+
+def _joints(reader, root, links):
+    """``(joints, parent_of)``: (element, type, parent link, child link) of each <joint>, checked
+    (named once, a supported type, ends that exist, one parent per link), and the joint above each
+    child link."""
     joints, joint_names, parent_of = [], {}, {}
     for joint in root.findall("joint"):
         joint_name = joint.attrib.get("name")
@@ -297,6 +296,11 @@ def urdf_to_dict(source, gravity=None, armature=None):
             raise reader.error(joint, f"connects link '{parent}' to itself")
         parent_of[child] = joint
         joints.append((joint, jtype, parent, child))
+    return joints, parent_of
+
+
+def _tree_order(reader, root, links, joints, parent_of):
+    """The links from the one root link, depth first, a link's child joints in document order."""
     roots = [name_ for name_ in links if name_ not in parent_of]
     if not roots:
         raise reader.error(root, "has no root link (every link is a child: the joints form a closed loop)")
@@ -306,10 +310,8 @@ def urdf_to_dict(source, gravity=None, armature=None):
     children = {name_: [] for name_ in links}
     for entry in joints:
         children[entry[2]].append(entry)
-
-    moving = []                       # the RobotModel joint dicts
     order, stack = [], [roots[0]]
-    while stack:                      # depth-first preorder, a link's child joints in document order
+    while stack:
         link_name = stack.pop()
         order.append(link_name)
         stack.extend(entry[3] for entry in reversed(children[link_name]))
@@ -317,60 +319,50 @@ def urdf_to_dict(source, gravity=None, armature=None):
         visited = set(order)
         lost = [x for x in links if x not in visited]
         raise reader.error(links[lost[0]], "is not connected to the root link (the joints form a closed loop)")
-    body_of = {roots[0]: -1}          # link -> index of the moving body it is part of (-1: the base)
-    pose_in_body = {roots[0]: (_identity(), [0.0, 0.0, 0.0])}   # link frame in that body's frame
-    for link_name in order:
-        joint = parent_of.get(link_name)
-        if joint is None:
-            continue
-        jtype = joint.attrib["type"]
-        parent_link = joint.find("parent").attrib["link"]
-        pose = _compose(pose_in_body[parent_link], reader.origin(joint))
-        if jtype == "fixed":
-            body_of[link_name] = body_of[parent_link]
-            pose_in_body[link_name] = pose
-            continue
-        body_of[link_name] = len(moving)
-        pose_in_body[link_name] = (_identity(), [0.0, 0.0, 0.0])
-        rotation, translation = pose
-        axis_element = joint.find("axis")
-        axis = reader.floats(axis_element, "xyz", 3, (1.0, 0.0, 0.0)) if axis_element is not None else [1.0, 0, 0]
-        norm = math.sqrt(sum(x * x for x in axis))
-        if norm < 1e-12:
-            raise reader.error(axis_element, "has zero length")
-        axis = [x / norm for x in axis]
-        limit = joint.find("limit")
-        limits = None
-        if limit is not None:
-            lower = upper = None
-            if jtype != "continuous":
-                lower = reader.floats(limit, "lower", 1, (0.0,))[0]
-                upper = reader.floats(limit, "upper", 1, (0.0,))[0]
-                if lower > upper:
-                    raise reader.error(limit, f"lower {lower!r} > upper {upper!r}")
-            effort = reader.floats(limit, "effort", 1)[0] if "effort" in limit.attrib else None
-            velocity = reader.floats(limit, "velocity", 1)[0] if "velocity" in limit.attrib else None
-            limits = {"lower": lower, "upper": upper, "effort": effort, "velocity": velocity}
-        dynamics = joint.find("dynamics")
-        damping = friction = 0.0
-        if dynamics is not None:
-            damping = reader.floats(dynamics, "damping", 1, (0.0,))[0]
-            friction = reader.floats(dynamics, "friction", 1, (0.0,))[0]
-            if damping < 0.0 or friction < 0.0:
-                raise reader.error(dynamics, "damping and friction must be >= 0")
-        mimic = joint.find("mimic")
-        if mimic is not None:
-            warnings.warn(f"{name}, line {mimic.line}: <mimic> of joint '{joint.attrib['name']}' is ignored: it is"
-                          " simulated as an independent joint", URDFWarning, stacklevel=3)
-        moving.append({"name": joint.attrib["name"], "type": jtype,
-                       "parent": body_of[parent_link],
-                       "origin": {"rotation": rotation, "translation": translation},
-                       "axis": axis, "limits": limits, "damping": damping, "friction": friction,
-                       "armature": 0.0,
-                       "body": {"name": link_name, "links": [], "parts": []}})
-    if not moving:
-        raise reader.error(root, "has no moving joint (revolute, continuous or prismatic): nothing moves")
-    # Inertias, each link into the moving body it is fixed to (links fixed to the base do not move).
+    return order
+
+
+def _moving_joint(reader, joint, jtype, parent, pose, link_name, source_name):
+    """The RobotModel dict of a moving joint (its body's inertia is added later)."""
+    rotation, translation = pose
+    axis_element = joint.find("axis")
+    axis = reader.floats(axis_element, "xyz", 3, (1.0, 0.0, 0.0)) if axis_element is not None else [1.0, 0, 0]
+    norm = math.sqrt(sum(x * x for x in axis))
+    if norm < 1e-12:
+        raise reader.error(axis_element, "has zero length")
+    axis = [x / norm for x in axis]
+    limit = joint.find("limit")
+    limits = None
+    if limit is not None:
+        lower = upper = None
+        if jtype != "continuous":
+            lower = reader.floats(limit, "lower", 1, (0.0,))[0]
+            upper = reader.floats(limit, "upper", 1, (0.0,))[0]
+            if lower > upper:
+                raise reader.error(limit, f"lower {lower!r} > upper {upper!r}")
+        effort = reader.floats(limit, "effort", 1)[0] if "effort" in limit.attrib else None
+        velocity = reader.floats(limit, "velocity", 1)[0] if "velocity" in limit.attrib else None
+        limits = {"lower": lower, "upper": upper, "effort": effort, "velocity": velocity}
+    dynamics = joint.find("dynamics")
+    damping = friction = 0.0
+    if dynamics is not None:
+        damping = reader.floats(dynamics, "damping", 1, (0.0,))[0]
+        friction = reader.floats(dynamics, "friction", 1, (0.0,))[0]
+        if damping < 0.0 or friction < 0.0:
+            raise reader.error(dynamics, "damping and friction must be >= 0")
+    mimic = joint.find("mimic")
+    if mimic is not None:
+        warnings.warn(f"{source_name}, line {mimic.line}: <mimic> of joint '{joint.attrib['name']}' is ignored: it"
+                      " is simulated as an independent joint", URDFWarning, stacklevel=4)
+    return {"name": joint.attrib["name"], "type": jtype, "parent": parent,
+            "origin": {"rotation": rotation, "translation": translation},
+            "axis": axis, "limits": limits, "damping": damping, "friction": friction,
+            "armature": 0.0,
+            "body": {"name": link_name, "links": [], "parts": []}}
+
+
+def _add_inertias(reader, links, order, body_of, pose_in_body, moving):
+    """Each link's inertia into the moving body it is fixed to (links fixed to the base do not move)."""
     for link_name in order:
         index = body_of[link_name]
         if index < 0:
@@ -389,6 +381,39 @@ def urdf_to_dict(source, gravity=None, armature=None):
         body = joint["body"]
         mass, com, inertia = _merge(body.pop("parts"))
         body.update(mass=mass, com=com, inertia=inertia)
+
+
+def urdf_to_dict(source, gravity=None, armature=None):
+    """The :class:`RobotModel` dict of a URDF (see :func:`load_urdf`)."""
+    text, name = _read_source(source)
+    reader = _Reader(name)
+    root = _parse_xml(text, name)
+    if root.tag != "robot":
+        raise reader.error(root, "the root element is not <robot>: this is not a URDF")
+    for element in root.iter():
+        if element.tag.startswith("xacro:"):
+            raise reader.error(element, "this is an unexpanded xacro file: run `xacro` on it first")
+    links = _links(reader, root)
+    joints, parent_of = _joints(reader, root, links)
+    order = _tree_order(reader, root, links, joints, parent_of)
+    moving = []                        # the RobotModel joint dicts
+    body_of = {order[0]: -1}           # link -> index of the moving body it is part of (-1: the base)
+    pose_in_body = {order[0]: (_identity(), [0.0, 0.0, 0.0])}   # link frame in that body's frame
+    for link_name in order[1:]:
+        joint = parent_of[link_name]
+        jtype = joint.attrib["type"]
+        parent_link = joint.find("parent").attrib["link"]
+        pose = _compose(pose_in_body[parent_link], reader.origin(joint))
+        if jtype == "fixed":           # merged into its parent's body
+            body_of[link_name] = body_of[parent_link]
+            pose_in_body[link_name] = pose
+            continue
+        moving.append(_moving_joint(reader, joint, jtype, body_of[parent_link], pose, link_name, name))
+        body_of[link_name] = len(moving) - 1
+        pose_in_body[link_name] = (_identity(), [0.0, 0.0, 0.0])
+    if not moving:
+        raise reader.error(root, "has no moving joint (revolute, continuous or prismatic): nothing moves")
+    _add_inertias(reader, links, order, body_of, pose_in_body, moving)
     if armature is not None:
         if len(armature) != len(moving):
             raise ValueError(f"armature: expected {len(moving)} values (one per moving joint), got {len(armature)}")

@@ -744,14 +744,20 @@ def forward_dynamics(model, q, dq, tau):
     _check_length(model, dq, "dq")
     _check_length(model, tau, "tau")
     motion, inertia = _kinematics(model, q)
+    bias_acc, art, art_bias = _aba_velocities(model, motion, inertia, dq)
+    gain, pivot, drive = _aba_articulated(model, motion, bias_acc, art, art_bias, tau)
+    return _aba_accelerations(model, motion, bias_acc, gain, pivot, drive)
+
+
+def _aba_velocities(model, motion, inertia, dq):
+    """ABA pass 1, root to leaves: the bodies' velocities, velocity-product accelerations, rigid-body
+    inertias and bias forces; returns ``(bias_acc, art, art_bias)``."""
     n = model.n
     par = model._parents
-    arm = model._armature
     velocity = [None] * n
     bias_acc = [None] * n
     art = [None] * n
     art_bias = [None] * n
-    # pass 1: velocities, velocity-product accelerations, rigid-body inertias and bias forces
     for i in range(n):
         s0, s1, s2, s3, s4, s5 = motion[i]
         qd = dq[i]
@@ -788,7 +794,15 @@ def forward_dynamics(model, q, dq, tau):
                        w0 * k4 - w1 * k3)
         # 6x6 inertia [[A, B], [B^T, C]]: A = J (6 entries), B = hx (9, row-major), C = m 1 (6 entries)
         art[i] = (jxx, jxy, jxz, jyy, jyz, jzz, 0.0, -hz, hy, hz, 0.0, -hx, -hy, hx, 0.0, m, 0.0, 0.0, m, 0.0, m)
-    # pass 2: articulated inertias and bias forces, leaves to root
+    return bias_acc, art, art_bias
+
+
+def _aba_articulated(model, motion, bias_acc, art, art_bias, tau):
+    """ABA pass 2, leaves to root: articulated inertias and bias forces (``art``, ``art_bias`` are
+    updated in place); returns ``(gain, pivot, drive)`` of each joint: U, D, u."""
+    n = model.n
+    par = model._parents
+    arm = model._armature
     gain = [None] * n
     pivot = [0.0] * n
     drive = [0.0] * n
@@ -855,7 +869,13 @@ def forward_dynamics(model, q, dq, tau):
             y3 + p3 + B00 * c0 + B10 * c1 + B20 * c2 + C00 * c3 + C01 * c4 + C02 * c5 + W3 * u,
             y4 + p4 + B01 * c0 + B11 * c1 + B21 * c2 + C01 * c3 + C11 * c4 + C12 * c5 + W4 * u,
             y5 + p5 + B02 * c0 + B12 * c1 + B22 * c2 + C02 * c3 + C12 * c4 + C22 * c5 + W5 * u)
-    # pass 3: accelerations, root to leaves (the base accelerates against gravity)
+    return gain, pivot, drive
+
+
+def _aba_accelerations(model, motion, bias_acc, gain, pivot, drive):
+    """ABA pass 3, root to leaves (the base accelerates against gravity): the joint accelerations."""
+    n = model.n
+    par = model._parents
     accel = [None] * n
     ddq = [0.0] * n
     g0, g1, g2, g3, g4, g5 = model._neg_gravity
@@ -878,6 +898,8 @@ def forward_dynamics(model, q, dq, tau):
         s0, s1, s2, s3, s4, s5 = motion[i]
         accel[i] = (a0 + s0 * x, a1 + s1 * x, a2 + s2 * x, a3 + s3 * x, a4 + s4 * x, a5 + s5 * x)
     return ddq
+
+
 
 
 def friction_torque(model, dq):

@@ -289,42 +289,92 @@ def test_instance_driven_from_another_thread_than_the_one_that_instantiated_it(h
     assert (done["reset"], done["identical"], done["thread-kept-state"], done["terminate"]) == (OK, 1, 1, OK)
 
 
-def test_fmpy_from_python_threads_matches_the_main_thread(fmu_dir):
+PYTHON_THREADS = r'''
+import sys, threading
+import numpy as np
+sys.path.insert(0, sys.argv[2])
+from fmi_helpers import Instance, OK
+
+def trajectory(tau1):
+    arm = Instance(sys.argv[1])
+    assert arm.initialize() == OK
+    q = []
+    for k in range(300):
+        assert arm.set_real({"tau[1]": tau1, "tau[2]": -3.0}) == OK
+        assert arm.do_step(k * 1e-3, 1e-3) == OK
+        q.append(arm.get_real(["q[1]", "q[2]"])[1])
+    arm.free()
+    return np.array(q)
+
+expected = [trajectory(12.0 + i) for i in range(3)]
+results = [None] * 3
+threads = [threading.Thread(target=lambda i=i: results.__setitem__(i, trajectory(12.0 + i))) for i in range(3)]
+for thread in threads:
+    thread.start()
+for thread in threads:
+    thread.join()
+assert all(np.array_equal(got, want) for got, want in zip(results, expected))
+print("done")
+'''
+
+
+def test_fmpy_from_python_threads_matches_the_main_thread(fmu_dir, tmp_path):
     # Python threads have thread states: the shim must leave them alone (and not deadlock on
-    # the GIL, which fmpy releases during each call).  A guard for the thread-state cache.
-    path = fmu_dir / "TwoLinkArm.fmu"
+    # the GIL, which fmpy releases during each call).  A guard for the thread-state cache.  (In a
+    # process of its own: a deadlock there would stop the test run.)
+    done = run_script(PYTHON_THREADS, tmp_path, fmu_dir / "TwoLinkArm.fmu")
+    assert done.returncode == 0 and done.stdout.strip() == "done", done.stderr[-3000:]
 
-    def trajectory(tau1):
-        arm = Instance(path)
+
+UNLOAD_WHILE_LOOKING_UP = r'''
+import ctypes, sys, threading, time
+sys.path.insert(0, sys.argv[2])
+from fmi_helpers import Instance, OK
+
+stop = False
+
+def look_up():                 # holds the GIL while it asks the dynamic loader (dlsym)
+    libc = ctypes.CDLL(None)
+    while not stop:
+        getattr(libc, "getpid")
+        libc.__dict__.pop("getpid", None)
+        time.sleep(0.0002)     # (lets the other threads have the GIL too)
+
+def load_and_unload():         # fmpy frees the instance, then dlcloses the FMU's library
+    for _ in range(8):
+        arm = Instance(sys.argv[1])
         assert arm.initialize() == OK
-        q = []
-        for k in range(300):
-            assert arm.set_real({"tau[1]": tau1, "tau[2]": -3.0}) == OK
-            assert arm.do_step(k * 1e-3, 1e-3) == OK
-            q.append(arm.get_real(["q[1]", "q[2]"])[1])
         arm.free()
-        return np.array(q)
 
-    expected = [trajectory(12.0 + i) for i in range(3)]
-    results = [None] * 3
-    threads = [threading.Thread(target=lambda i=i: results.__setitem__(i, trajectory(12.0 + i))) for i in range(3)]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join(timeout=120)
-        assert not thread.is_alive()
-    for got, want in zip(results, expected):
-        np.testing.assert_array_equal(got, want)
+lookers = [threading.Thread(target=look_up) for _ in range(2)]
+loaders = [threading.Thread(target=load_and_unload) for _ in range(2)]
+for thread in lookers + loaders:
+    thread.start()
+for thread in loaders:
+    thread.join()
+stop = True
+for thread in lookers:
+    thread.join()
+print("done")
+'''
+
+
+def test_unloading_an_fmu_while_another_thread_holds_the_gil_and_asks_the_loader(fmu_dir, tmp_path):
+    # The shim's destructor runs under the dynamic loader's lock; it freed the pooled instances
+    # there, which waits for the GIL, while a Python thread held the GIL and waited for the loader
+    # (a ctypes lookup): a deadlock (seen as a hung test run).  Now nothing in it waits for the GIL.
+    done = run_script(UNLOAD_WHILE_LOOKING_UP, tmp_path, fmu_dir / "TwoLinkArm.fmu")
+    assert done.returncode == 0 and done.stdout.strip() == "done", done.stderr[-3000:]
 
 
 # ---- the gate (one thread at a time into Python, shared by every FMU of the process) -------------
 
-def run_script(text, tmp_path, fmu):
+def run_script(text, tmp_path, fmu, timeout=60):
     """Run the Python script ``text`` with argv ``fmu``, the tests' folder (it imports fmi_helpers)."""
     script = tmp_path / "script.py"
     script.write_text(text)
     return subprocess.run([sys.executable, str(script), str(fmu), str(Path(__file__).resolve().parent)],
-                          capture_output=True, text=True, timeout=60)
+                          capture_output=True, text=True, timeout=timeout)
 
 
 GIL_HOLDER = r'''

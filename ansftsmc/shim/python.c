@@ -220,12 +220,18 @@ int ensure_loaded(const char *resources) {
 /* When the host unloads this shim, unload pythonfmu's library too, as the host would without it. */
 __attribute__((destructor)) static void unload(void) {
     int running = python_running();
+    /* A destructor runs with the dynamic loader's lock held: waiting there for the GIL deadlocks
+       against a thread that holds the GIL and waits for that lock (a ctypes lookup, a dlopen of
+       another FMU: fmpy's threads).  So what needs the GIL (freeing the pooled instances and the
+       thread states this shim made) is done only by a thread that holds it already; otherwise
+       they are left to the process's exit. */
+    int holds_gil = running && py.GILState_Check != NULL && py.GILState_Check();
     __atomic_store_n(&unloaded, 1, __ATOMIC_RELEASE); /* calls from later destructors are refused */
-    release_thread_states(running);
+    release_thread_states(holds_gil);
     release_handles();
     /* at process exit, after Python has finalised, there is nothing left to release safely */
     if (!running) return;
-    release_pool();
+    if (holds_gil) release_pool();
     if (lib.handle == NULL) return;
     /* pythonfmu's library may stay loaded after dlclose (the first copy in a process cannot be
      * unloaded, see above), and then its static destructors run at exit: release its PyState first */

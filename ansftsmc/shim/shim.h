@@ -206,7 +206,7 @@ void release_pool(void);
 /* threads.c: one Python thread state per host thread */
 int thread_states_init(void);
 void keep_thread_state(void);
-void release_thread_states(int python_runs);
+void release_thread_states(int holds_gil);
 
 /* gate.c: one host thread at a time into Python */
 void gate_init(void);

@@ -84,8 +84,10 @@ int thread_states_init(void) {
 }
 
 /* at unload: no destructor of this library may run once it is unmapped.  The thread states this
-   shim made for threads still running stay theirs (Python deletes them at finalisation). */
-void release_thread_states(int python_runs) {
+   shim made stay their threads' (Python deletes them at finalisation); those of exited threads are
+   deleted only by a caller that holds the GIL (``holds_gil``): unload runs under the loader's lock,
+   where waiting for the GIL could deadlock (see unload in python.c). */
+void release_thread_states(int holds_gil) {
     Kept *own = NULL, *k;
     if (thread_state_key_made) {
         own = (Kept *)pthread_getspecific(thread_state_key);
@@ -93,15 +95,9 @@ void release_thread_states(int python_runs) {
         pthread_key_delete(thread_state_key);
         thread_state_key_made = 0;
     }
-    if (python_runs) {
-        if (own != NULL && py.GILState_GetThisThreadState() == own->thread_state) {
-            py.Eval_RestoreThread(own->thread_state);
-            py.GILState_Release(PYGILSTATE_UNLOCKED); /* its last reference: deleted, GIL released */
-        }
-        delete_exited();
-    }
+    if (holds_gil) delete_exited();   /* (PyGILState_Ensure is reentrant) */
     free(own);
-    while ((k = exited) != NULL) { /* (only if Python is not running: they went with it) */
+    while ((k = exited) != NULL) { /* (left to Python, or gone with it) */
         exited = k->next;
         free(k);
     }

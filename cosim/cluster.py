@@ -1,30 +1,9 @@
-"""Studies on a dask cluster: the FMUs travel with the work, and no run is lost.
+"""Studies on a dask cluster: the FMUs travel with the work, by sha256, and no run is lost.
 
-FMUs
-    The client reads each FMU's bytes once and names it by its sha256
-    (:func:`ship`).  The :class:`~cosim.system.System` sent with each task
-    refers to its FMUs as ``"sha256:<hex>"``, never by a client path.  The bytes
-    reach every worker, those that join later included, once per worker: a
-    worker plugin (:class:`FMUCache`, registered with ``Client.register_plugin``
-    under a name made of the digests, idempotent) writes them into the worker's
-    local directory as ``cosim-fmus/<hex>.fmu``, checked against the digest and
-    renamed into place, and the worker resolves the references to those files.
-    A worker therefore needs the project installed (the evaluation function is
-    imported by name) but no access to the client's files.
-
-Runs
-    Each task runs one sample and returns its row (a failed simulation or
-    evaluation is a row with its error, see :func:`cosim.sweep.run_one`).  A task
-    that raises (on the worker, before the sample ran) is retried by dask
-    (``retries``); a task whose worker died is rescheduled by dask on another
-    worker, up to ``distributed.scheduler.allowed-failures`` deaths.  Dask
-    counts a death against every task the worker held, those queued behind the
-    one that crashed it too, so a task it gives up on is run again, alone, once
-    the others are done, and only a sample whose workers die also then is a row
-    with that error; a task the scheduler cancelled is submitted again
-    (``retries`` times).  So every sample
-    comes back as a row.  Every run starts with ``fmi2Reset`` and the samples'
-    values are drawn up front, so a row does not depend on which worker ran it.
+The client reads each FMU once (:func:`ship`); a worker plugin (:class:`FMUCache`) writes the
+bytes into every worker's local directory, those that join later included, so a worker needs
+the project installed but none of the client's files.  A run whose worker died is run again;
+every sample comes back as a row (docs/sweeps.md, "Nothing is lost").
 """
 import hashlib
 import os
@@ -48,15 +27,8 @@ class ShippingError(Exception):
 
 @dataclass(frozen=True)
 class Shipment:
-    """A system whose FMUs travel as bytes: ``system`` refers to them as ``"sha256:<hex>"``.
-
-    Attributes
-    ----------
-    system : System
-        The system with each component's FMU replaced by ``"sha256:<hex>"``.
-    fmus : dict
-        ``{hex digest: FMU bytes}``.
-    """
+    """A system whose FMUs travel as bytes: ``system`` refers to them as ``"sha256:<hex>"``; ``fmus`` is
+    ``{hex digest: FMU bytes}``."""
 
     system: System
     fmus: dict
@@ -122,7 +94,9 @@ def resolve(system, directory, where="this process"):
 
 
 class FMUCache(WorkerPlugin):
-    """Writes FMUs into each worker's local directory (``cosim-fmus/<sha256>.fmu``) when it starts or joins."""
+    """Writes FMUs into each worker's local directory (``cosim-fmus/<sha256>.fmu``) when it starts or joins.
+
+    Registered under a name made of the digests (idempotent); files checked and renamed into place."""
 
     idempotent = True      # registered again (another study of the same FMUs): nothing is sent again
 

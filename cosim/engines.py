@@ -1,24 +1,9 @@
 """Run a system or an SSP archive in other co-simulation engines: libcosim (OSP) and Ecos.
 
-Each function returns the same structured array as :func:`cosim.simulate`: a
-``time`` field and one field per recorded ``component.variable`` (Real
-variables), row 0 after initialisation, row k after the k-th step.  Both
-engines are Jacobi masters that exchange the outputs of initialisation before
-the first step, so their results equal ``cosim.simulate(system,
-master="jacobi", initial_exchange=True)``.
-
-* libcosim through libcosimpy (``pip install libcosimpy``): times are integer
-  nanoseconds; enumerations cannot be set (libcosim ignores Enumeration
-  variables), so an enumeration parameter is set through its Integer twin (see
-  :func:`cosim.system.portable_values`).  libcosim steps the FMUs on worker
-  threads and **aborts the process** when an FMU fails in initialisation: run
-  a case that may fail in a subprocess.
-* Ecos through ecospy (``pip install ecospy``, and Debian's ``libtbb12``):
-  variables are named ``instance::variable``; an SSP archive's parameter set
-  is applied only when named in ``init(parameter_set=...)`` (the archives of
-  :func:`cosim.ssp.export_ssp` name it after the scenario).
-
-The engines are imported when a function is called, not with this module.
+Each function returns what :func:`cosim.simulate` returns, and the results equal its
+``master="jacobi"`` (both engines are Jacobi masters that exchange the initial outputs).
+The engines are imported when a function is called.  Their quirks (libcosim aborts the process
+on an FMU error on its worker threads, Ecos ignores FMU errors, ...): docs/engines.md.
 """
 import numpy as np
 

@@ -1,8 +1,6 @@
 """FMI 2.0 co-simulation instances on fmpy, with their messages, and the buffers the master moves values in.
 
-The hot path calls the FMUs' C functions directly (fmpy loads the library and
-sets their ctypes prototypes; its Python wrapper is skipped) into buffers
-allocated once.
+The hot path calls the FMUs' C functions (as fmpy loaded them) directly into buffers allocated once.
 """
 import ctypes
 import itertools

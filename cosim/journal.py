@@ -1,14 +1,8 @@
 """The journal of a study: every finished run on disk as it arrives, so that a stopped study can be resumed.
 
-A JSON-lines file.  The first line is the header: what the study is (the
-caller's ``spec``: scenario, distributions, seed, run settings, ...) and the
-number and a digest of its runs.  Every further line is one finished run,
-``{"run": i, "row": {...}, "series": ...}``, appended with a single ``write``
-and made durable with ``fsync`` before the next one.  Floats are written as
-``repr`` (JSON, with ``NaN`` and ``Infinity``), so a row read back is the row
-that was written, bit for bit.  A line cut short by a crash (the last one, with
-no newline) is dropped when the journal is read, and cut off the file before
-anything is appended to it.
+JSON lines: a header (the caller's ``spec``, the number and digest of the runs), then one line
+per run written with one ``write`` and ``fsync``; floats as ``repr``, so rows read back bit for
+bit; a line cut short by a crash is dropped when read and cut off before the next append.
 """
 import base64
 import hashlib
@@ -110,28 +104,11 @@ def _unfinished(path):
 class Journal:
     """The journal file of one study, opened for appending.
 
-    Parameters
-    ----------
-    path : path
-        The journal file (``journal.jsonl`` in the study's folder, say).
-    spec : dict
-        What the study is (JSON-able): a journal is resumed only if its spec is this one.
-    runs : list of dict
-        The study's runs (:func:`cosim.sweep.study_runs`): their number and digest are checked too.
-    resume : bool
-        Keep the finished runs of an existing journal of the same study (``done``) and append
-        to it; otherwise (or if there is no journal) start a new, empty one.
-
-    Attributes
-    ----------
-    done : dict
-        ``{run index: (row, series)}`` read from the journal.
-    finished : set
-        The indices of the runs on disk: those read and those appended since.
-    resumed : bool
-        Whether an existing journal was resumed.
-    replaced : int
-        The runs of an unfinished study's journal that a new journal replaced (0: none).
+    ``spec`` (JSON-able) is what the study is and ``runs`` its runs (:func:`cosim.sweep.study_runs`):
+    a journal is resumed only if both match (else :class:`JournalError`).  ``resume``: keep an
+    existing journal's finished runs and append; otherwise start a new one.  Attributes:
+    ``done`` {run index: (row, series)} read back; ``finished`` the indices on disk, read or
+    appended; ``resumed``; ``replaced``, the runs of an unfinished study's journal replaced (0: none).
     """
 
     def __init__(self, path, spec, runs, resume=False):

@@ -1,33 +1,7 @@
-"""A fixed-step co-simulation master for FMI 2.0 co-simulation FMUs, on fmpy.
+"""A fixed-step co-simulation master for FMI 2.0 co-simulation FMUs, on fmpy: Gauss-Seidel or Jacobi.
 
-The master knows nothing about the models: a :class:`System` (components,
-FMU files, connections, parameters, step order) is data.
-
-Timing
-------
-After ``fmi2DoStep(t_k, h)`` an FMU's outputs belong to ``t_k + h``.
-
-* Gauss-Seidel (default): in each macro step the components are stepped in
-  ``System.order``; right before its ``doStep(t_k, h)`` each component's inputs
-  are set from the *current* outputs of their sources.  A component stepped
-  earlier in the same macro step has already advanced, so its outputs belong
-  to ``t_k + h``; one stepped later still shows ``t_k``.  For a sampled
-  controller with no computation delay the order is: controller (reads the
-  arm's and the reference's outputs at ``t_k``, computes ``tau_k``), then arm
-  (integrates ``[t_k, t_k + h]`` under ``tau_k``), then reference.
-* Jacobi: all inputs are set from the outputs of the previous macro step,
-  then every component steps; each connection then carries a value one step
-  old wherever Gauss-Seidel would have used a fresh one (here: the arm gets
-  ``tau_{k-1}``, a delay of one step in the loop).
-
-Initialisation: all FMUs enter initialisation mode and get their parameters;
-then, in ``order``, each gets its inputs from its sources' initial outputs
-(read in initialisation mode) and leaves initialisation mode.
-
-Recording: row 0 holds the outputs after initialisation at ``start_time``;
-row k holds the outputs after the k-th macro step, at ``start_time + k h``.
-An output that is held over a step (a sampled torque) therefore appears at
-the end of the step it was applied over.
+It knows nothing about the models: a :class:`System` is data.  Timing, initialisation and what
+each row of the results holds: docs/scenarios.md ("Timing").
 """
 import ctypes
 import math
@@ -52,35 +26,15 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
              start_time=0.0, progress=None, initial_exchange=True, output_interval=None):
     """Co-simulate ``system`` with a fixed communication step; return the recorded results.
 
-    Parameters
-    ----------
-    system : System
-        Components, connections, parameters, step order and recorded variables.
-    stop_time : float
-        End of the simulation [s].
-    step_size : float
-        Communication step size h [s]; the last step is shortened to end at ``stop_time``.
-    parameters : dict, optional
-        {component: {variable: value}} applied over ``system.parameters``.
-    master : str
-        ``"gauss-seidel"`` (default) or ``"jacobi"``; see the module docstring for the timing.
-    start_time : float
-        Start of the simulation [s].
-    progress : callable, optional
-        Called as ``progress(steps_done, steps_total)`` every few hundred steps.
-    initial_exchange : bool
-        Set every input from its source's initial output before leaving initialisation
-        and before the first step (default).  ``False`` leaves the inputs at their start
-        values until the first step is done, as ``fmpy.ssp.simulate_ssp`` does.
-    output_interval : float, optional
-        Record every ``output_interval`` [s] (a multiple of ``step_size``) instead of every
-        step; the last step is always recorded.  For long runs: memory stays flat.
-
-    Returns
-    -------
-    numpy.ndarray
-        Structured array with a ``time`` field [s] and one float field per recorded
-        variable, named ``component.variable``.
+    ``stop_time``, ``start_time`` [s]; ``step_size`` h [s], the last step shortened to end at
+    ``stop_time``; ``parameters`` {component: {variable: value}} over ``system.parameters``;
+    ``master`` ``"gauss-seidel"`` (default) or ``"jacobi"``; ``progress(steps_done, steps_total)``
+    is called every few hundred steps; ``initial_exchange`` (default True) sets every input from its
+    source's initial output before initialisation ends, False leaves the start values until the
+    first step is done (as ``fmpy.ssp.simulate_ssp``); ``output_interval`` [s], a multiple of
+    ``step_size``, records that often (and the last step) instead of every step.
+    Returns a structured array: ``time`` [s] and a float field per recorded ``component.variable``.
+    Raises :class:`SystemDescriptionError` before any FMU is instantiated, :class:`CosimError`.
     """
     with Simulation(system) as simulation:
         return simulation.run(stop_time=stop_time, step_size=step_size, parameters=parameters, master=master,
@@ -91,16 +45,9 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
 class Simulation:
     """A system checked once, its FMUs unpacked and instantiated once, then run any number of times.
 
-    Every run, the first included, starts with ``fmi2Reset`` of every instance (which FMI 2.0
-    allows from any state, the error state included): a run's result does not depend on what
-    ran before it on the same instances (a run that failed, or other samples of a study on
-    the same worker).
-    Use as a context manager, or call :meth:`close`.
-
-    Parameters
-    ----------
-    system : System
-        Components, connections, parameters, step order and recorded variables.
+    Every run starts with ``fmi2Reset`` of every instance (allowed from any state, the error state
+    included), so a result does not depend on what ran before on the same instances.  A context
+    manager, or call :meth:`close`.
     """
 
     def __init__(self, system):

@@ -1,9 +1,8 @@
 """The master's inner loop in C (``cosim/stepper.c``), compiled at first use; None where it cannot be.
 
-The loop calls the FMUs through the C functions fmpy loaded, so a macro step costs what the FMUs
-cost, without ctypes' per-call overhead (about a quarter of a macro step of the paper's loop).
-Without a C compiler, or with ``COSIM_PYTHON_LOOP=1``, the master runs its Python loop: the same
-algorithm, the same results bit for bit (tested).
+It calls the FMUs' C functions without ctypes' per-call overhead (about a quarter of a macro
+step of the paper's loop).  Without a C compiler, or with ``COSIM_PYTHON_LOOP=1``, the master
+runs its Python loop: the same results bit for bit (tested).
 """
 import ctypes
 import hashlib

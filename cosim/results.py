@@ -1,4 +1,4 @@
-"""Results as CSV in the layout ``fmpy simulate`` and the FMI cross-check rules use (``time`` first).
+"""Results as CSV in the layout of ``fmpy simulate`` and the FMI cross-check rules (``time`` first).
 
 Read them back with ``fmpy.util.read_csv``.
 """

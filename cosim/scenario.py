@@ -1,24 +1,7 @@
 """Scenario files: a co-simulation as a TOML file (components, connections, parameters, run settings).
 
-Example (the study's ``ansftsmc/scenarios/paper.toml`` is a full one)::
-
-    name = "mine"
-    stop_time = 5.0
-    step_size = 0.001
-    master = "gauss-seidel"                   # or "jacobi"
-    order = ["controller", "plant", "reference"]
-    record = ["plant.q[1]", "controller.tau[1]"]   # optional; default every output
-    connections = [["plant.q[1]", "controller.q[1]"], ...]
-
-    [components]
-    controller = "ANSFTSMC.fmu"               # a bare file name: looked up in the FMU folder first
-    plant = "models/MyArm.fmu"                # any other path: relative to this file
-
-    [parameters.controller]
-    switching = "tanh"
-
-Everything is checked against the FMUs' model descriptions before any FMU is
-instantiated; an error names the file, the line and key, and what is valid.
+Everything is checked against the FMUs' model descriptions before any FMU is instantiated; an
+error names the file, the line, the key and what is valid.  The format: docs/scenarios.md.
 """
 import re
 from dataclasses import dataclass
@@ -39,9 +22,8 @@ KEYS = ("name", "description", "stop_time", "step_size", "start_time", "master",
 class ScenarioError(Exception):
     """A scenario file that cannot be used; the message names the file, line and key.
 
-    ``key`` is the offending key (``"parameters.plant.m9"``, ``"overrides.controller.k9"``
-    for an override given to :func:`load_scenario`, ...) and ``reason`` the message
-    without the file and line, or None.
+    ``key``: the offending key (``"parameters.plant.m9"``, ``"overrides.controller.k9"``), ``reason``
+    the message without file and line, or None.
     """
 
     def __init__(self, message, key=None, reason=None):
@@ -141,24 +123,12 @@ def _resolve_fmu(value, scenario_dir, fmu_dir):
 
 def load_scenario(name_or_path, fmu_dir=None, overrides=None, components=None, stop_time=None,
                   step_size=None, master=None, start_time=None, scenario_dirs=()):
-    """Read and check a scenario; return a :class:`Scenario`.
+    """Read and check a scenario (a TOML file, or a name in ``scenario_dirs``); return a :class:`Scenario`.
 
-    Parameters
-    ----------
-    name_or_path : str or path
-        A TOML file, or the name of one in ``scenario_dirs``.
-    fmu_dir : path, optional
-        Folder where FMUs named by a bare file name (``"ANSFTSMC.fmu"``) are looked up first.
-    overrides : dict, optional
-        {component: {variable: value}} applied over the file's parameters.
-    components : dict, optional
-        {component: FMU file} replacing the file's FMUs (resolved like the file's).
-    stop_time, step_size, start_time : float, optional
-        Replace the file's values [s].
-    master : str, optional
-        Replace the file's master (``"gauss-seidel"`` or ``"jacobi"``).
-    scenario_dirs : sequence of path
-        Where scenario names are looked up.
+    ``fmu_dir``: where a bare FMU file name (``"ANSFTSMC.fmu"``) is looked up first (other paths
+    are relative to the file); ``overrides`` {component: {variable: value}} over the file's
+    parameters; ``components`` {component: FMU file} replacing the file's; ``stop_time``,
+    ``step_size``, ``start_time`` [s] and ``master`` replace the file's.  Raises :class:`ScenarioError`.
     """
     path = scenario_path(name_or_path, scenario_dirs)
     try:

@@ -12,11 +12,7 @@ SIGNALS = (signal.SIGINT, signal.SIGTERM)
 def held():
     """Hold SIGINT and SIGTERM for the duration; deliver the first one caught, to the handler there was, after.
 
-    Python runs signal handlers in the main thread, whichever thread the signal reached,
-    between two bytecodes: a handler that raises (KeyboardInterrupt, say) can interrupt
-    anything.  Here the handlers only note the signal.  In any other thread than the main
-    one (where handlers cannot be changed, and do not run) this does nothing.  Nests.
-    """
+    So that no KeyboardInterrupt breaks the block midway.  Nests; outside the main thread, does nothing."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -36,9 +32,7 @@ def held():
 class Stopped(BaseException):
     """SIGTERM (or SIGINT) received: stop the command, cleanly.
 
-    A BaseException, as KeyboardInterrupt: the ``except Exception`` of the libraries it
-    passes through (dask's, for one) must not take it for an error and go on.
-    """
+    A BaseException, so that the libraries' ``except Exception`` (dask's) do not take it for an error."""
 
     def __init__(self, signum):
         super().__init__(signal.Signals(signum).name)

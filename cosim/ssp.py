@@ -1,34 +1,9 @@
 """Export a scenario as an SSP 1.0 archive (System Structure and Parameterization).
 
-The archive holds ``SystemStructure.ssd`` (components with their connectors and
-units, connections, unit definitions, a DefaultExperiment),
-``resources/<component>.fmu`` and, for each component the scenario sets
-parameters of, ``resources/<component>.ssv`` bound to that component (names
-relative to it).  It is written for the importers people run, each of which reads
-a subset of SSP 1.0 (checked against their sources; see docs/engines.md):
-
-* the conventional prefixes ``ssd:``, ``ssc:``, ``ssv:`` on every element: the C++
-  importers of OMSimulator, libcosim and Ecos look elements up by prefixed name;
-* parameters bound per component (libcosim and Ecos read no system-level binding),
-  with ``ssv:Real``, ``ssv:Integer`` and ``ssv:Boolean`` values only;
-* no Enumeration connector and no ``ssv:Enumeration`` value (libcosim aborts on
-  either; Ecos and OMSimulator reject the value): an enumeration parameter is
-  written as its Integer twin ``<name>_code`` when the FMU has one (the project's
-  FMUs do, see :func:`cosim.system.integer_twin`), else as an ``ssv:Integer`` of the
-  item's value;
-* no annotation on a component (OMSimulator's classic importer rejects one);
-* the step size, which SSP 1.0 has no field for, as vendor annotations:
-  ``org.openmodelica`` on the system (OMSimulator cannot import a system without
-  one: ``oms:FixedStepMaster`` for its C++ importer, the attributes of
-  ``oms:SimulationInformation`` for its Python one), ``com.opensimulationplatform``
-  on the DefaultExperiment (libcosim's fixed-step algorithm) and the project's own
-  (step size, master, step order).  Ecos takes the step size as an argument;
-* libcosim's worker threads: none by default (``numWorkerThreads="0"``), so libcosim
-  steps the FMUs in the calling thread.  With worker threads an FMU error in
-  initialisation aborts the whole process (``terminate called after throwing an
-  instance of 'cosim::error'``); without, it is an error the caller gets.  FMUs that
-  hold Python's GIL (pythonfmu's) gain nothing from threads; measured on the paper
-  loop, libcosim is about twice as fast without them.
+``SystemStructure.ssd``, ``resources/<component>.fmu`` and a ``.ssv`` per component with
+parameters, in the subset of SSP 1.0 that the importers of OMSimulator, libcosim, Ecos and
+fmpy all read (prefixes, bindings, Integer twins of enumerations, step-size annotations,
+no libcosim worker threads by default).  See docs/engines.md.
 """
 import shutil
 import zipfile
@@ -102,7 +77,7 @@ def _annotation(parent, kind):
 
 def system_structure_xml(scenario, descriptions, sources, bindings, worker_threads=0):
     """``SystemStructure.ssd`` of ``scenario`` as bytes; ``bindings`` = {component: .ssv path};
-    ``worker_threads`` for libcosim (None: libcosim's default, one per core)."""
+    ``worker_threads`` for libcosim (None: libcosim's default)."""
     system = scenario.system
     step = xml_number(scenario.step_size)
     root = Element(_tag("ssd", "SystemStructureDescription"), {"version": "1.0", "name": scenario.name})
@@ -173,9 +148,7 @@ def system_structure_xml(scenario, descriptions, sources, bindings, worker_threa
 def export_ssp(scenario, path, worker_threads=0):
     """Write ``scenario`` (a :class:`cosim.scenario.Scenario`) as the SSP 1.0 archive ``path``; return it.
 
-    ``worker_threads`` is written for libcosim (0: the calling thread; None: libcosim's
-    default, one per core; see the module docstring).
-    """
+    ``worker_threads`` for libcosim: 0 the calling thread, None libcosim's default (docs/engines.md)."""
     path = Path(path)
     system = scenario.system
     descriptions = {name: model_description(fmu) for name, fmu in system.components.items()}

@@ -1,16 +1,9 @@
 """Monte Carlo studies and parameter sweeps of a system, in parallel on dask.distributed.
 
-A study is a list of runs, each a set of parameter values: the Cartesian
-product of the ``grid`` specifications, times ``samples`` draws of the
-``vary`` distributions.  All values are drawn up front in the client from one
-seeded generator, so the same seed gives the same samples, and the same
-results, whatever the number of workers or which worker ran a sample.  The
-FMUs travel to the workers as bytes, by digest (:mod:`cosim.cluster`); each
-worker process unpacks and instantiates them once (a
-:class:`cosim.master.Simulation`) and resets them before every run.  What a run
-yields is the caller's ``evaluate(result)``; a run that fails is recorded with
-its error.  With a :class:`cosim.journal.Journal` every finished run is on disk
-as it arrives, and a stopped study resumes with the runs it lacks.
+The runs (grid x samples) are drawn up front from one seeded generator, so results do not depend
+on the workers; each worker instantiates the FMUs once and resets them before every run; a failed
+run is a row with its error; with a :class:`cosim.journal.Journal` a stopped study resumes.
+See docs/sweeps.md.
 """
 import contextlib
 import csv
@@ -120,11 +113,9 @@ def study_runs(vary=(), grid=(), samples=1, seed=0):
 def run_one(simulation, index, values, evaluate, settings):
     """Run sample ``index`` with parameter ``values``; return ``(row, series)``.
 
-    ``row`` has ``run``, the values, ``error`` ("" or the message) and what
-    ``evaluate(result)`` returned as its row; ``series`` is its second item.
-    Whatever goes wrong in the sample is its row's error, and nothing else's: an
-    FMU error (an unstable gain, a non-finite state: :class:`CosimError`), an
-    invalid parameter, an exception of the master or of ``evaluate``.
+    ``row``: ``run``, the values, ``error`` ("" or the message) and ``evaluate(result)``'s row;
+    ``series`` its second item.  Any failure of the sample (:class:`CosimError`, a bad parameter,
+    an exception of the master or of ``evaluate``) is its row's error, and nothing else's.
     """
     try:
         result = simulation.run(parameters=nest(values), **settings)
@@ -156,36 +147,14 @@ def sweep(system, runs, evaluate, stop_time=10.0, step_size=1e-3, start_time=0.0
           scheduler=None, progress=None, client=None, journal=None, retries=2):
     """Run ``runs`` (from :func:`study_runs`) of ``system``; return ``(rows, series)`` in run order.
 
-    Every sample comes back as a row: one that failed has its error message (see
-    :func:`run_one` and :mod:`cosim.cluster`), and the others go on.
-
-    Parameters
-    ----------
-    system : cosim.System or cosim.cluster.Shipment
-        The system.  On dask its FMUs travel as bytes (:func:`cosim.cluster.ship`):
-        the workers need not see the client's files.
-    runs : list of dict
-        Parameter values per run, ``{"plant.m2": 1.7, ...}``.
-    evaluate : callable
-        ``evaluate(result) -> (row, series)``: a dict of the run's figures and any
-        picklable object (or None); a module-level function, so that workers can import it.
-    stop_time, step_size, start_time : float
-        Of each run [s].
-    master : str
-        ``"gauss-seidel"`` or ``"jacobi"``.
-    workers : int
-        Worker processes of the LocalCluster started for the study; 0 runs serially in
-        this process (no dask).
-    scheduler : str, optional
-        Address of an existing dask scheduler (``tcp://host:8786``) instead of a LocalCluster.
-    progress : callable, optional
-        Called as ``progress(done, total)`` first with the runs already done, then as runs complete.
-    client : dask.distributed.Client, optional
-        Use this client (and its cluster) as it is.
-    journal : cosim.journal.Journal, optional
-        The runs it holds are not run again; each finished run is appended to it as it arrives.
-    retries : int
-        Further attempts of a task that raised on a worker, or that the scheduler cancelled.
+    ``system``: a :class:`cosim.System`, or a :class:`cosim.cluster.Shipment` (its FMUs travel as
+    bytes); ``evaluate(result) -> (row, series)``, a module-level function (the workers import it):
+    a dict of figures and any picklable object or None; ``stop_time``, ``step_size``,
+    ``start_time`` [s] and ``master`` of each run; ``workers``: processes of the LocalCluster
+    (0: serially, in this process, without dask), or ``scheduler`` (``tcp://host:8786``), or
+    ``client`` used as it is; ``progress(done, total)``; ``journal``: its runs are not run again,
+    and each finished run is appended to it; ``retries``: further attempts of a task that raised
+    on a worker or that the scheduler cancelled.  Every sample comes back as a row (:func:`run_one`).
     """
     check_run(start_time, stop_time, step_size, master)
     settings = {"stop_time": stop_time, "step_size": step_size, "start_time": start_time, "master": master}
@@ -230,12 +199,8 @@ def _serially(system, runs, pending, evaluate, settings, finished):
 
 
 def local_cluster(workers):
-    """A dask LocalCluster for studies: ``workers`` processes of one thread each, quiet, memory flat.
-
-    pythonfmu FMUs hold the GIL, so threads would not help.  dask's statistical profiler
-    is off: it keeps a profile of the tasks' (the FMUs' Python) stacks for every second of
-    the last 1000 s, tens of kB each, which a worker's memory would gain over a long study.
-    """
+    """A dask LocalCluster for studies: ``workers`` processes of one thread (the FMUs hold the GIL), quiet,
+    and dask's profiler off (over a long study it would grow a worker's memory)."""
     import dask
     from dask.distributed import LocalCluster
 
@@ -323,10 +288,8 @@ def _on_dask(system, runs, pending, evaluate, settings, finished, workers, sched
 
 
 def write_samples(rows, path, parameter_names):
-    """Write the rows as CSV (``run``, the parameters, the figures in name order, ``error``); return the figure names.
-
-    Floats are written as ``repr`` (they read back bit for bit); the file appears complete or not at all.
-    """
+    """Write the rows as CSV (``run``, the parameters, the figures in name order, ``error``); return the
+    figure names.  Floats as ``repr`` (they read back bit for bit); the file is complete or absent."""
     metric_names = sorted({k for r in rows for k in r} - {"run", "error", *parameter_names})
     with _atomic(path) as f:
         writer = csv.DictWriter(f, fieldnames=["run", *parameter_names, *metric_names, "error"])
@@ -385,12 +348,10 @@ def run_study(system, runs, evaluate, out, spec, resume=False, stop_time=10.0, s
               master=GAUSS_SEIDEL, workers=2, scheduler=None, progress=None, log=print):
     """Run a study that survives what happens to long jobs; return ``(rows, series)`` as :func:`sweep`.
 
-    The FMUs are read once and go to the workers as bytes (:func:`cosim.cluster.ship`); every finished
-    run is in ``out/journal.jsonl`` as it arrives, with ``spec`` (what the study is, with the FMUs by
-    digest), and ``resume=True`` runs only the runs of the same study that the journal lacks; SIGINT
-    and SIGTERM stop it cleanly (:class:`Interrupted`), a second signal at once.  Raises
-    :class:`cosim.cluster.ShippingError` and :class:`cosim.journal.JournalError` (a journal of
-    another study, with ``resume``).
+    The FMUs are shipped by digest; every finished run goes to ``out/journal.jsonl`` with ``spec``
+    (what the study is); ``resume=True`` runs only what the journal of the same study lacks; SIGINT
+    and SIGTERM raise :class:`Interrupted`, a second signal exits at once.  Raises
+    :class:`cosim.cluster.ShippingError`, :class:`cosim.journal.JournalError`.
     """
     import dataclasses
     from pathlib import Path

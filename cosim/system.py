@@ -16,9 +16,7 @@ MASTERS = (GAUSS_SEIDEL, JACOBI)
 class SystemDescriptionError(Exception):
     """A system description that cannot be simulated (checked before any FMU is instantiated).
 
-    ``key`` names the offending part of the description (``"components.plant"``,
-    ``"connections[3]"``, ``"parameters.controller.k1"``, ...), or is None.
-    """
+    ``key`` names the offending part (``"connections[3]"``, ``"parameters.controller.k1"``, ...), or is None."""
 
     def __init__(self, message, key=None):
         super().__init__(message)
@@ -29,18 +27,10 @@ class SystemDescriptionError(Exception):
 class System:
     """A co-simulation system as data.
 
-    Parameters
-    ----------
-    components : dict
-        Component name -> path of its FMU.
-    connections : list of (str, str)
-        ``("source.output", "target.input")`` pairs, names as in the FMUs.
-    parameters : dict
-        Component name -> {variable name: value}; enumerations accept item names.
-    order : list of str
-        Step order for Gauss-Seidel (default: the order of ``components``).
-    record : list of str or None
-        ``"component.variable"`` names of Real variables to record (default: all outputs).
+    ``components`` {name: FMU path}; ``connections`` [("source.output", "target.input")];
+    ``parameters`` {component: {variable: value}}, enumerations by item name or value;
+    ``order`` the Gauss-Seidel step order (default: that of ``components``); ``record`` the
+    ``"component.variable"`` Real variables to record (None: every output).
     """
 
     components: dict
@@ -124,10 +114,7 @@ def enumeration_item(variable, value):
 def integer_twin(variables, name):
     """The Integer twin of the Enumeration parameter ``name`` among ``variables`` ({name: variable}), or None.
 
-    An FMU may offer, next to an Enumeration parameter ``x``, an Integer parameter
-    ``x_code`` for hosts that cannot set enumerations (libcosim): 0 leaves the choice
-    to ``x``, k selects item value k and takes precedence.  The project's FMUs do.
-    """
+    ``x_code`` for hosts that cannot set enumerations: 0 leaves the choice to ``x``, k selects item k."""
     twin = variables.get(f"{name}_code")
     if twin is not None and twin.type == "Integer" and twin.causality == "parameter":
         return twin
@@ -146,14 +133,11 @@ def effective_item(variables, values, name):
 
 
 def portable_values(values, variables):
-    """{variable: value} in a form every engine can set: ``[(name, type, value)]``, type Real, Integer or Boolean.
+    """{variable: value} as ``[(name, type, value)]`` of types Real, Integer or Boolean, which every engine sets.
 
-    An Enumeration becomes its Integer twin set to the item's value (or, for an FMU
-    without a twin, an Integer of the item's value on the variable itself): libcosim
-    cannot set enumerations and aborts on SSP enumeration values, Ecos and OMSimulator
-    reject those.  An enumeration and its twin both set give one entry, the twin's
-    unless it is 0 (:func:`check_parameters` has checked that they agree).
-    ``variables`` is {name: fmpy model variable} of the component.
+    An Enumeration becomes its Integer twin set to the item's value (without a twin, an Integer
+    on the variable itself); an enumeration and its twin both set give one entry, the twin's
+    unless it is 0.  ``variables`` is {name: fmpy model variable} of the component.
     """
     entries = {}
     for name, value in values.items():
@@ -207,11 +191,8 @@ def describe(system):
 
 
 def check_system(system, descriptions=None):
-    """Check ``system`` against its FMUs' model descriptions; nothing is instantiated.
-
-    Returns ``(descriptions, recorded names)``; raises :class:`SystemDescriptionError`
-    naming the offending key.
-    """
+    """Check ``system`` against its FMUs' model descriptions, instantiating nothing; return
+    ``(descriptions, recorded names)``.  Raises :class:`SystemDescriptionError` naming the key."""
     components = describe(system) if descriptions is None else descriptions
     order = system.step_order()
     if sorted(order) != sorted(components):

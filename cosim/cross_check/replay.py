@@ -174,14 +174,11 @@ def default_experiment(md):
 def loop_entries(system, experiment, master=None, components=None, label="the loop"):
     """Entries for the components of a closed loop, their inputs recorded from it.
 
-    The loop is co-simulated by cosim's master (:func:`cosim.simulate`) one step
-    beyond ``experiment.stop_time``, recording every output.  Component ``c``'s input
-    row at ``t_k`` is what the master set before ``c``'s ``fmi2DoStep(t_k, h)``: with
-    Gauss-Seidel the source's output at ``t_{k+1}`` if the source is stepped before
-    ``c``, else at ``t_k``; with Jacobi always at ``t_k``.  Unconnected inputs are held
-    at their start values.  Each component is then run alone on its table
-    (:func:`replay`), which gives its reference; ``loop_difference`` says how far
-    that is from the loop's recording (0 for FMUs that hold their inputs over a step).
+    The loop runs in cosim's master one step beyond ``experiment.stop_time``; a component's input
+    row at ``t_k`` is what the master set before its ``fmi2DoStep(t_k, h)`` (unconnected inputs:
+    their start values).  Each component is then run alone on its table (:func:`replay`);
+    ``loop_difference`` is how far that is from the loop's recording (0 for FMUs that hold their
+    inputs).  Raises :class:`CrossCheckError` (a component with parameters set, a loop that fails).
     """
     from cosim.master import CosimError, simulate
     from cosim.system import GAUSS_SEIDEL, describe, split_name

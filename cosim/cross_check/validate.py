@@ -34,17 +34,8 @@ def find_model_folders(out):
 
 
 def fmucheck_input_problems(path, md):
-    """Problems the FMI Compliance Checker's input reader (``fmi2_read_input_file``, fmuCheck
-    2.0.2b1 and later) would have with the input file at ``path``, plus the rules' stricter ones.
-
-    fmuCheck reads the first column name as ``time`` or ``"time"`` and takes the character after
-    it as the separator; reads each further name up to the separator or the line end, a quoted
-    name up to a closing quote followed by the separator, CR or LF (``""`` inside stands for
-    ``"``); accepts LF or CR LF; looks every name up in the model description (inputs and
-    parameters only); then reads rows as ``%lg`` numbers (``%d`` for Integer and Boolean, 0 or
-    1), each followed directly by the separator.  (fmuCheck 2.0.1 and older accept only an
-    unquoted ``time`` and reject a quoted last name: the cross-check rules require quotes.)
-    """
+    """Problems fmuCheck's input reader (``fmi2_read_input_file``, 2.0.2b1 and later; see docs/ci-kit.md)
+    would have with the input file at ``path``, plus the rules' stricter ones."""
     problems = []
     raw = Path(path).read_bytes()
     if raw.startswith(b'"time"'):

@@ -1,14 +1,7 @@
-"""Small dense linear algebra on lists of lists, standard library only.
+"""Small dense linear algebra on lists of lists, standard library only (no numpy inside an FMU).
 
-Meant for the n x n matrices of a robot arm (n up to about 10) inside an FMU,
-where numpy is not available at run time and, for such sizes, would be slower
-per call than plain Python anyway.  A matrix is a sequence of rows (lists or
-tuples of floats); a vector is a sequence of floats.  Every function returns
-new lists and never modifies its arguments.
-
-Errors are :class:`ValueError` with a message naming the problem (not square,
-not symmetric, not positive definite, shapes that do not match, a value that
-is not finite).
+A matrix is a sequence of rows, a vector a sequence of floats; every function returns new lists.
+Errors are :class:`ValueError` naming the problem (shapes, symmetry, definiteness, a non-finite value).
 """
 import math
 
@@ -58,25 +51,13 @@ def _symmetric(a, what="matrix"):
 
 
 def transpose(a):
-    """Transpose of a matrix.
-
-    Returns
-    -------
-    list of list of float
-        ``a^T``, of shape (columns of ``a``) x (rows of ``a``).
-    """
+    """The transpose ``a^T`` of a matrix."""
     _shape(a)
     return [list(col) for col in zip(*a)]
 
 
 def matvec(a, x):
-    """Matrix-vector product.
-
-    Returns
-    -------
-    list of float
-        ``a @ x``, one entry per row of ``a``.
-    """
+    """The matrix-vector product ``a @ x``."""
     _, cols = _shape(a)
     if len(x) != cols:
         raise ValueError(f"matvec: matrix has {cols} columns but the vector has {len(x)} entries")
@@ -84,13 +65,7 @@ def matvec(a, x):
 
 
 def matmul(a, b):
-    """Matrix-matrix product.
-
-    Returns
-    -------
-    list of list of float
-        ``a @ b``, of shape (rows of ``a``) x (columns of ``b``).
-    """
+    """The matrix product ``a @ b``."""
     _, inner = _shape(a, "left matrix")
     rows_b, _ = _shape(b, "right matrix")
     if inner != rows_b:
@@ -100,35 +75,14 @@ def matmul(a, b):
 
 
 def identity(n):
-    """The n x n identity.
-
-    Returns
-    -------
-    list of list of float
-    """
+    """The n x n identity."""
     return [[1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
 
 
 def cholesky(a):
-    """Cholesky factor of a symmetric positive definite matrix.
-
-    Parameters
-    ----------
-    a : sequence of sequences of float
-        Symmetric positive definite n x n matrix.
-
-    Returns
-    -------
-    list of list of float
-        The lower-triangular ``L`` with positive diagonal such that ``a = L L^T``
-        (entries above the diagonal are 0.0).
-
-    Raises
-    ------
-    ValueError
-        If ``a`` is not square, not symmetric (relative tolerance 1e-10), has a
-        non-finite entry, or is not positive definite (a pivot <= 0).
-    """
+    """The lower-triangular ``L`` (positive diagonal, zeros above it) with ``a = L L^T``, for a symmetric
+    positive definite ``a``.  Raises ValueError if ``a`` is not square, not symmetric (relative
+    tolerance 1e-10), has a non-finite entry, or is not positive definite (a pivot <= 0)."""
     n = _symmetric(a)
     low = [[0.0] * n for _ in range(n)]
     for j in range(n):
@@ -146,20 +100,7 @@ def cholesky(a):
 
 
 def cholesky_solve(low, b):
-    """Solve ``L L^T x = b`` given the Cholesky factor ``L``.
-
-    Parameters
-    ----------
-    low : sequence of sequences of float
-        Lower-triangular factor from :func:`cholesky`.
-    b : sequence of float
-        Right-hand side, length n.
-
-    Returns
-    -------
-    list of float
-        The solution ``x``.
-    """
+    """The ``x`` of ``L L^T x = b``, ``L`` the factor from :func:`cholesky`."""
     n = _square(low, "Cholesky factor")
     if len(b) != n:
         raise ValueError(f"cholesky_solve: factor is {n} x {n} but the right-hand side has {len(b)} entries")
@@ -174,34 +115,13 @@ def cholesky_solve(low, b):
 
 
 def solve_spd(a, b):
-    """Solve ``a x = b`` for a symmetric positive definite ``a`` (by Cholesky).
-
-    Returns
-    -------
-    list of float
-        The solution ``x``.
-
-    Raises
-    ------
-    ValueError
-        As :func:`cholesky`, or if ``b`` has the wrong length.
-    """
+    """The ``x`` of ``a x = b``, ``a`` symmetric positive definite (by Cholesky); raises ValueError as
+    :func:`cholesky`, or if ``b`` has the wrong length."""
     return cholesky_solve(cholesky(a), b)
 
 
 def inverse_spd(a):
-    """Inverse of a symmetric positive definite matrix (by Cholesky).
-
-    Returns
-    -------
-    list of list of float
-        ``a^-1``, exactly symmetric.
-
-    Raises
-    ------
-    ValueError
-        As :func:`cholesky`.
-    """
+    """``a^-1`` (exactly symmetric) of a symmetric positive definite ``a``; raises ValueError as :func:`cholesky`."""
     low = cholesky(a)
     n = len(low)
     # W = L^-1 (lower triangular), then a^-1 = W^T W.
@@ -220,30 +140,11 @@ def inverse_spd(a):
 
 
 def symmetric_eigenvalues(a, max_sweeps=60):
-    """Eigenvalues of a real symmetric matrix by the cyclic Jacobi method.
+    """The eigenvalues, in ascending order, of a real symmetric matrix, by the cyclic Jacobi method.
 
-    Jacobi rotations are applied row by row until every off-diagonal entry is
-    negligible next to its two diagonal entries (below 1e-17 of their
-    geometric mean, or of the matrix norm): the eigenvalues come out to about
-    1e-14 relative to the largest one (often better for the small ones).
-
-    Parameters
-    ----------
-    a : sequence of sequences of float
-        Symmetric n x n matrix (relative tolerance 1e-10 on symmetry).
-    max_sweeps : int
-        Upper bound on the sweeps; convergence is quadratic and takes about
-        6-10 sweeps for n <= 10.
-
-    Returns
-    -------
-    list of float
-        The n eigenvalues in ascending order.
-
-    Raises
-    ------
-    ValueError
-        If ``a`` is not square, not symmetric, or has a non-finite entry.
+    Accurate to about 1e-14 relative to the largest (rotations until every off-diagonal entry is
+    below 1e-17 of its diagonal entries' geometric mean, or of the norm; 6-10 sweeps for n <= 10,
+    at most ``max_sweeps``).  Raises ValueError if not square, not symmetric (1e-10), or not finite.
     """
     n = _symmetric(a)
     m = [[0.5 * (a[i][j] + a[j][i]) for j in range(n)] for i in range(n)]
@@ -284,19 +185,8 @@ def symmetric_eigenvalues(a, max_sweeps=60):
 
 
 def spectral_norm(a):
-    """Spectral norm (largest singular value) of a general matrix.
-
-    Returns
-    -------
-    float
-        ``sqrt(lambda_max(a^T a))``, from :func:`symmetric_eigenvalues` of
-        ``a^T a`` (of the smaller of ``a^T a`` and ``a a^T``).
-
-    Raises
-    ------
-    ValueError
-        If ``a`` is empty, ragged or has a non-finite entry.
-    """
+    """The spectral norm (largest singular value) of a matrix: ``sqrt(lambda_max)`` of the smaller of
+    ``a^T a`` and ``a a^T``.  Raises ValueError if ``a`` is empty, ragged or has a non-finite entry."""
     rows, cols = _shape(a)
     for i, row in enumerate(a):
         for j, x in enumerate(row):

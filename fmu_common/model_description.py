@@ -1,11 +1,8 @@
 """The FMI 2.0 modelDescription.xml of a slave, written from its declared variables.
 
-pythonfmu 0.7's own ``to_xml`` omits InitialUnknowns (so ``fmpy validate``
-rejects any FMU with a calculated output), units and output dependencies; this
-writer produces the whole description instead, with the initial dependencies each
-model declares.  Nothing in it depends on the
-clock: the guid is derived from the sources the FMU is built from, so two
-builds of the same sources give the same file.
+pythonfmu 0.7's ``to_xml`` omits InitialUnknowns (``fmpy validate`` then rejects any calculated
+output), units and dependencies.  The guid is derived from the sources: two builds of the same
+sources give the same file (docs/fmus.md, "Model descriptions").
 """
 import uuid
 from xml.etree.ElementTree import Element, SubElement
@@ -152,11 +149,8 @@ def _model_structure(root, slave):
     outputs_element = SubElement(structure, "Outputs")
     for index in outputs:
         SubElement(outputs_element, "Unknown", {"index": str(index), "dependencies": ""})
-    # After initialisation each output depends on the knowns its model declares
-    # (FmuSlave.set_initial_dependencies): "" = on none of them; an output whose model
-    # declares nothing is written without the attribute, i.e. as depending on all knowns.
-    # Hosts that order initialisation by these (OMSimulator) then see no algebraic loop
-    # where there is none (an arm's initial q depends on q_start, not on its torque input).
+    # Each output's initial value depends on the knowns its model declares ("": none; no attribute:
+    # all), so that a host ordering initialisation by them (OMSimulator) sees no false algebraic loop.
     initial = SubElement(structure, "InitialUnknowns")
     position = {id(v): i for i, v in enumerate(slave.variables, start=1)}
     for index in outputs:

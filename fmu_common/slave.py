@@ -1,24 +1,9 @@
 """The base class of every FMU of the project: variables, checking, state, errors.
 
-A model subclasses :class:`FmuSlave`, declares its variables in ``declare()``
-and implements ``compute_initial_outputs()`` and ``step(t, h)``.  Everything
-FMI-specific is handled here once:
-
-* values live in one list per FMI base type, indexed by value reference, so
-  ``fmi2GetReal``/``fmi2SetReal`` are list look-ups;
-* setting a variable is checked against its causality and the FMI state
-  (fixed parameters only before initialisation ends, outputs never);
-* parameters are checked when initialisation ends against their valid range
-  (an error) and their recommended range (a warning);
-* any failure is logged through the FMI logger (category logStatusError) with
-  the parameter, value and allowed range, and the instance goes to the FMI
-  *error* state.  No exception ever reaches pythonfmu's binary: it reports one
-  as fmi2Fatal and then releases its Python objects twice, which crashes the
-  host at fmi2FreeInstance.  The call returns a harmless value instead, and the
-  project's C shim (``ansftsmc/shim/``) returns fmi2Error for any call
-  during which the model logged an error;
-* the FMU state (``fmi2GetFMUstate`` and serialisation) covers every value and
-  the internal attributes a model lists in ``state_attributes``.
+A model subclasses :class:`FmuSlave`, declares its variables in ``declare()`` and implements
+``compute_initial_outputs()`` and ``step(t, h)``; the FMI side is handled here once.  No exception
+reaches pythonfmu's binary (it would crash the host): a failure is logged and the instance enters
+the FMI error state.  See docs/design.md ("The FMI plumbing").
 """
 import json
 import math
@@ -148,7 +133,7 @@ def _false(*args):
 
 
 class FmuSlave(Fmi2Slave):
-    """Base class of the project's co-simulation slaves (see the module docstring)."""
+    """Base class of the project's co-simulation slaves (see docs/design.md, "The FMI plumbing")."""
 
     #: one-line description of the model, written to the model description
     model_description_text = ""
@@ -239,10 +224,8 @@ class FmuSlave(Fmi2Slave):
     def enumeration_parameter(self, name, start, type_name, items, description):
         """Declare a fixed enumeration parameter ``name`` and its Integer twin ``name_code``.
 
-        ``items`` are (name, description), numbered from 1.  The twin is for tools that
-        cannot set enumerations (libcosim ignores them): ``name_code`` = 0 (its default)
-        leaves the choice to ``name``; k = 1..len(items) selects item k and takes
-        precedence over ``name``.  A model reads the choice with :meth:`choice`.
+        ``items`` are (name, description), numbered from 1.  ``name_code`` = k selects item k and takes
+        precedence; 0, its default, leaves the choice to ``name``.  Read the choice with :meth:`choice`.
         """
         items = tuple(items)
         self._add(name, start, "Integer", "parameter", "fixed", type_name, description
@@ -273,12 +256,9 @@ class FmuSlave(Fmi2Slave):
     def set_initial_dependencies(self, output, knowns):
         """Declare what the output (or vector of outputs) ``output`` depends on after initialisation.
 
-        ``knowns`` are names of inputs and parameters: a scalar (``"k1"``), a whole vector
-        (``"q"``: each of its elements) or an element of a vector with the output's own
-        index (``"q_start[{i}]"``: element i of ``q_start`` for element i of ``output``).
-        An empty list means the output's initial value depends on no input and no parameter;
-        an output never declared is written as depending on every known (the FMI default).
-        The model description lists them as the ``dependencies`` of the InitialUnknowns.
+        ``knowns`` name inputs and parameters: a scalar (``"k1"``), a whole vector (``"q"``) or the
+        element with the output's own index (``"q_start[{i}]"``).  ``[]``: on none; never declared: on
+        every known (the FMI default).  Written as the InitialUnknowns' ``dependencies``.
         """
         targets = [v for v in self.variables if v.name == output or v.group == output]
         if not targets or any(v.causality != "output" for v in targets):

@@ -1,14 +1,8 @@
 """``<NAME>_Arm.fmu``: any fixed-base robot arm from its URDF as an FMI 2.0 co-simulation slave.
 
-The build (``ansftsmc build --urdf FILE``) bakes the robot (a
-:class:`fmu_plant.robot_arm.rigid_body.RobotModel` dict) into a subclass of
-:class:`RobotArm`; link masses, armature, friction and gravity are parameters
-with the URDF's values as defaults.  In each ``fmi2DoStep(t, h)`` the inputs
-``tau + tau_ext`` are held and ``M(q) q'' + C q' + G = tau + tau_ext + tau_friction``
-is integrated over ``[t, t + h]`` with equal RK4 sub-steps no longer than
-``max_internal_step``, the accelerations from the articulated-body algorithm.
-Joints are numbered 1..n in the URDF's tree order; each variable's description
-names its URDF joint.
+The build bakes the robot into a subclass of :class:`RobotArm`.  In each ``fmi2DoStep(t, h)``
+``tau + tau_ext`` is held and the dynamics (with friction) integrated with ``ceil(h / max_step)``
+equal RK4 sub-steps no longer than ``max_internal_step``.  Variables: docs/robots.md.
 """
 from fmu_common.slave import FmuSlave, positive
 from fmu_plant.substeps import checked_substeps

@@ -1,49 +1,9 @@
 """Rigid-body dynamics of a fixed-base robot arm (a kinematic tree), standard library only.
 
-``M(q) q'' + C(q, q') q' + G(q) = tau`` for any tree of revolute, continuous
-and prismatic joints, after Featherstone, *Rigid Body Dynamics Algorithms*
-(Springer 2008):
-
-* :func:`mass_matrix` -- composite rigid body algorithm (ch. 6), ``M(q)`` with
-  the joints' armature on its diagonal;
-* :func:`bias_forces` -- recursive Newton-Euler (ch. 5) with ``q'' = 0``:
-  ``C(q, q') q' + G(q)``;
-* :func:`inverse_dynamics` -- recursive Newton-Euler: ``M(q) q'' + C q' + G``
-  (armature included, so it equals ``mass_matrix(q) @ ddq + bias_forces``);
-* :func:`forward_dynamics` -- articulated body algorithm (ch. 7):
-  ``q'' = M(q)^-1 (tau - C q' - G)`` in O(n), armature included;
-* :func:`mass_matrix_and_bias` -- both of the first two from one pass of
-  kinematics (what a model-based controller needs each step);
-* :func:`friction_torque` -- the joints' viscous and Coulomb friction.
-
-Units (SI): q in rad (revolute, continuous) or m (prismatic); q' in rad/s or
-m/s; tau in N m or N; masses in kg, lengths in m, inertias in kg m^2.
-
-Conventions
------------
-* A revolute/continuous joint rotates its child body about ``axis`` (a unit
-  vector in the joint frame) by ``q``, right-handed; a prismatic joint
-  translates it along ``axis`` by ``q``.  At ``q = 0`` the child body frame is
-  the joint frame, which sits at ``origin`` in the parent body frame (URDF
-  semantics).
-* Gravity is a 3-vector in the base frame (default ``(0, 0, -9.81)``); ``G(q)``
-  is the torque that holds the arm still against it.
-* Armature (rotor inertia reflected through the gear) adds a constant on M's
-  diagonal, exactly as pinocchio's ``model.armature``.
-* Friction is **not** part of ``C q' + G``: :func:`friction_torque` returns
-  ``-damping * q' - friction * sign(q')`` (``sign(0) = 0``), the torque the
-  joint friction exerts on the arm; a plant adds it to the drive torque:
-  ``q'' = forward_dynamics(model, q, q', tau + friction_torque(model, q'))``.
-
-Implementation: the algorithms run in base ("world") coordinates, as
-pinocchio's do: every body's spatial inertia is rotated into the base frame
-once per call, after which the backward passes need no coordinate transforms
-(composite and articulated inertias simply add).  Each body's frame is
-internally re-oriented (a constant rotation, precomputed) so that its joint
-axis is its z axis, which makes the joint rotation a 2-D rotation.  The hot
-paths use scalar locals and tuples only; :class:`RobotModel` precomputes
-everything that does not depend on the state, so changing a parameter
-(:func:`with_parameters`) builds a new model once, never per call.
+``M(q) q'' + C(q, q') q' + G(q) = tau`` for any tree of revolute, continuous and prismatic joints
+by Featherstone's algorithms (2008, chs. 5-7), in base coordinates as pinocchio's; friction is
+apart (:func:`friction_torque`).  SI units; q in rad or m, tau in N m or N.  Conventions and
+the algorithms: docs/robots.md ("The robot model in the code"), docs/mathematics.md section 6.
 """
 import copy
 import math
@@ -90,18 +50,8 @@ def _axis_frame(axis):
 
 
 def inertia_problem(inertia, tolerance=_INERTIA_TOLERANCE):
-    """Why a 3x3 rotational inertia (about the COM) is physically impossible, or None if it is fine.
-
-    Checks symmetry, positive semi-definiteness and the triangle inequality of
-    the principal moments (``I1 + I2 >= I3`` for every ordering), each with a
-    relative tolerance ``tolerance`` of the largest principal moment.  The zero
-    tensor (a point mass) is fine.
-
-    Returns
-    -------
-    str or None
-        A sentence naming the violated condition, or None.
-    """
+    """Why a 3x3 rotational inertia (about the COM) is physically impossible (a sentence), or None if
+    it is fine: symmetric, positive semi-definite, triangle inequality, within ``tolerance`` relative."""
     from fmu_common.linalg import symmetric_eigenvalues
 
     flat = [x for row in inertia for x in row]
@@ -161,16 +111,8 @@ def _check_rotation(r, where):
 # The model
 
 def base_subtree_roots(parents):
-    """For each joint, the joint of its subtree that hangs from the fixed base.
-
-    Joints of different such subtrees do not interact: M(q) is block-diagonal over them and
-    each subtree's accelerations depend only on its own joints' torques, states and bodies.
-
-    Parameters
-    ----------
-    parents : sequence of int
-        Parent joint of each joint (-1: the base), parents before children.
-    """
+    """For each joint, the joint of its subtree that hangs from the fixed base (``parents``: each
+    joint's parent, -1 the base, parents first).  Different subtrees do not interact."""
     roots = []
     for parent in parents:
         roots.append(len(roots) if parent < 0 else roots[parent])
@@ -180,46 +122,10 @@ def base_subtree_roots(parents):
 class RobotModel:
     """A fixed-base kinematic tree of rigid bodies, built from a plain dict.
 
-    Build it with :meth:`from_dict` (or :func:`fmu_plant.robot_arm.urdf.load_urdf`);
-    :meth:`to_dict` gives the dict back, made of lists, floats, strings and
-    None only, so ``repr(model.to_dict())`` is a Python literal that can be
-    baked into an FMU's source and read back with ``ast.literal_eval``.
-
-    The dict::
-
-        {"name": "ur5",                        # robot name (the URDF's)
-         "gravity": [0.0, 0.0, -9.81],         # m/s^2 in the base frame (optional, this default)
-         "joints": [                           # moving joints, parents before children
-             {"name": "shoulder_pan_joint",
-              "type": "revolute",              # "revolute" | "continuous" | "prismatic"
-              "parent": -1,                    # index of the parent moving joint; -1: the base
-              "origin": {"rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],   # row-major
-                         "translation": [0.0, 0.0, 0.089159]},            # m
-              # origin: pose of the joint frame in the parent body frame (x_parent = R x_joint + t)
-              "axis": [0.0, 0.0, 1.0],         # in the joint frame; normalised on load
-              "limits": {"lower": -6.28, "upper": 6.28,     # rad or m (None: unbounded)
-                         "effort": 150.0, "velocity": 3.15},  # N m or N; rad/s or m/s
-                         # or "limits": None
-              "damping": 0.0,                  # N m s/rad or N s/m (optional, default 0)
-              "friction": 0.0,                 # N m or N, Coulomb (optional, default 0)
-              "armature": 0.0,                 # kg m^2 or kg, added to M's diagonal (optional, default 0)
-              "body": {"name": "shoulder_link",  # the moving body (the joint's child link)
-                       "links": ["shoulder_link"],  # URDF links merged into it (optional)
-                       "mass": 3.7,                 # kg, >= 0
-                       "com": [0.0, 0.0, 0.0],      # m, in the body (= joint) frame
-                       "inertia": [[...], [...], [...]]}},  # kg m^2 about the COM, body frame
-             ...]}
-
-    Attributes
-    ----------
-    name : str
-    n : int
-        Number of moving joints (the length of q).
-    joint_names, joint_types, body_names : tuple of str
-    parents : tuple of int
-    gravity : tuple of float
-    armature, damping, friction, masses : tuple of float
-    limits : tuple of (dict or None)
+    Build it with :meth:`from_dict` (or :func:`fmu_plant.robot_arm.urdf.load_urdf`); :meth:`to_dict`
+    gives back the dict (docs/robots.md, "The model as data"), a Python literal once ``repr``'d.
+    Attributes: ``name``; ``n`` (the length of q); ``joint_names``, ``joint_types``, ``body_names``,
+    ``parents``, ``gravity``, ``armature``, ``damping``, ``friction``, ``masses``, ``limits`` (tuples).
     """
 
     def __init__(self, data):
@@ -354,7 +260,7 @@ class RobotModel:
 
     @classmethod
     def from_dict(cls, data):
-        """Build a model from its dict (see the class docstring); raises ValueError naming a bad entry."""
+        """Build a model from its dict (docs/robots.md); raises ValueError naming a bad entry."""
         return cls(data)
 
     def to_dict(self):
@@ -380,34 +286,10 @@ def with_parameters(model, masses=None, mass_scale=None, armature=None, gravity=
                     friction=None):
     """A copy of ``model`` with some parameters changed (the original is untouched).
 
-    Parameters
-    ----------
-    model : RobotModel
-    masses : sequence or dict, optional
-        New body masses [kg]: a sequence of length n (None keeps a body's
-        mass) or a dict from joint name or body name to mass.  Changing a
-        body's mass from ``m`` to ``m'`` keeps its centre of mass and scales
-        its inertia tensor by ``m'/m``: same shape, uniformly denser or
-        lighter material (all ten inertial parameters scale together).  This
-        is what "link 3 is 20 % heavier" means in a Monte Carlo over masses,
-        it keeps the body physically consistent, and it makes a uniform mass
-        scale the same as scaling the whole of M, C and G.  A massless body
-        given a mass becomes a point mass at its centre of mass (plus its
-        unchanged inertia tensor).
-    mass_scale : float, optional
-        Multiply every body's mass (and, as above, inertia) by this factor,
-        after ``masses``; e.g. 0.8 for the paper's nominal model, which
-        believes 80 % of the true masses.  Armature is not scaled.
-    armature : sequence of float, optional
-        New armature per joint [kg m^2 or kg].
-    gravity : sequence of 3 floats, optional
-        New gravity vector [m/s^2] in the base frame.
-    damping, friction : sequence of float, optional
-        New viscous damping and Coulomb friction per joint.
-
-    Returns
-    -------
-    RobotModel
+    ``masses`` [kg]: a sequence of n (None keeps a mass) or {joint or body name: mass}; a body's
+    inertia scales with its mass, its centre of mass stays (docs/robots.md).  ``mass_scale``
+    multiplies every mass after that (0.8: the paper's nominal model), not the armature.
+    ``armature``, ``damping``, ``friction`` per joint, ``gravity`` [m/s^2] in the base frame.
     """
     data = model.to_dict()
     joints = data["joints"]
@@ -464,11 +346,8 @@ def _check_length(model, values, what):
 def _kinematics(model, q):
     """Per joint: the motion subspace S (6-tuple) and the body's inertia at the base origin (10-tuple).
 
-    Spatial vectors are Plucker coordinates in the base frame at the base
-    origin, angular part first: motion ``(w, v)``, force ``(n, f)``.  A body's
-    inertia is ``(m, h, J)`` with ``h = m c`` (c: centre of mass) and ``J`` its
-    rotational inertia about the base origin, ``(Jxx, Jxy, Jxz, Jyy, Jyz, Jzz)``;
-    as a 6x6 matrix ``[[J, hx], [hx^T, m 1]]`` (hx: the cross-product matrix).
+    Plucker coordinates in the base frame at the base origin, angular first; an inertia is
+    ``(m, h, J)``, ``h = m c``, ``J = (Jxx, Jxy, Jxz, Jyy, Jyz, Jzz)`` about the base origin.
     """
     n = model.n
     frames = [None] * n
@@ -658,34 +537,16 @@ def _rnea(model, motion, inertia, dq, ddq):
 # Public functions
 
 def mass_matrix(model, q):
-    """Joint-space inertia matrix by the composite rigid body algorithm (Featherstone ch. 6).
-
-    Parameters
-    ----------
-    model : RobotModel
-    q : sequence of float
-        Joint positions, length ``model.n`` [rad or m].
-
-    Returns
-    -------
-    list of list of float
-        ``M(q)``, n x n, symmetric (exactly), armature on the diagonal
-        [kg m^2, kg m or kg].
-    """
+    """``M(q)`` [kg m^2, kg m or kg], n x n, exactly symmetric, armature on the diagonal: the composite
+    rigid body algorithm (Featherstone ch. 6); ``q`` of length ``model.n`` [rad or m]."""
     _check_length(model, q, "q")
     motion, inertia = _kinematics(model, q)
     return _crba(model, motion, inertia)
 
 
 def bias_forces(model, q, dq):
-    """``C(q, q') q' + G(q)`` by recursive Newton-Euler with ``q'' = 0`` (Featherstone ch. 5).
-
-    Returns
-    -------
-    list of float
-        The torque [N m or N] on each joint that keeps the arm at zero
-        acceleration (Coriolis, centrifugal and gravity terms).
-    """
+    """``C(q, q') q' + G(q)`` [N m or N], the torques that hold zero acceleration: recursive
+    Newton-Euler with ``q'' = 0`` (Featherstone ch. 5)."""
     _check_length(model, q, "q")
     _check_length(model, dq, "dq")
     motion, inertia = _kinematics(model, q)
@@ -693,13 +554,7 @@ def bias_forces(model, q, dq):
 
 
 def inverse_dynamics(model, q, dq, ddq):
-    """``M(q) q'' + C(q, q') q' + G(q)`` by recursive Newton-Euler (armature included).
-
-    Returns
-    -------
-    list of float
-        The joint torques [N m or N] that produce the acceleration ``ddq``.
-    """
+    """``M(q) q'' + C(q, q') q' + G(q)`` [N m or N] by recursive Newton-Euler (armature included)."""
     _check_length(model, q, "q")
     _check_length(model, dq, "dq")
     _check_length(model, ddq, "ddq")
@@ -710,13 +565,7 @@ def inverse_dynamics(model, q, dq, ddq):
 
 
 def mass_matrix_and_bias(model, q, dq):
-    """``M(q)`` and ``C(q, q') q' + G(q)`` from one pass of kinematics.
-
-    Returns
-    -------
-    tuple (list of list of float, list of float)
-        As :func:`mass_matrix` and :func:`bias_forces`.
-    """
+    """``(M(q), C(q, q') q' + G(q))`` from one pass of kinematics, as :func:`mass_matrix` and :func:`bias_forces`."""
     _check_length(model, q, "q")
     _check_length(model, dq, "dq")
     motion, inertia = _kinematics(model, q)
@@ -724,21 +573,10 @@ def mass_matrix_and_bias(model, q, dq):
 
 
 def forward_dynamics(model, q, dq, tau):
-    """Joint accelerations by the articulated body algorithm (Featherstone ch. 7).
-
-    Solves ``M(q) q'' = tau - C(q, q') q' - G(q)`` in O(n), armature
-    included.  Friction is not applied: add :func:`friction_torque` to ``tau``.
-
-    Returns
-    -------
-    list of float
-        ``q''`` [rad/s^2 or m/s^2].
-
-    Raises
-    ------
-    ValueError
-        If a joint's articulated inertia is not positive (a joint that moves
-        nothing with mass or inertia, and has no armature): M(q) is singular.
+    """``q''`` [rad/s^2 or m/s^2] from ``M(q) q'' = tau - C q' - G`` by the articulated body algorithm
+    (Featherstone ch. 7), O(n), armature included, friction not (add :func:`friction_torque` to
+    ``tau``).  Raises ValueError if a joint's articulated inertia is not positive (M(q) singular:
+    a joint that moves no mass or inertia and has no armature).
     """
     _check_length(model, q, "q")
     _check_length(model, dq, "dq")
@@ -903,17 +741,8 @@ def _aba_accelerations(model, motion, bias_acc, gain, pivot, drive):
 
 
 def friction_torque(model, dq):
-    """Torque of the joints' friction on the arm: ``-damping * q' - friction * sign(q')``.
-
-    Viscous damping and Coulomb friction from the URDF's ``<dynamics>``, with
-    ``sign(0) = 0`` (no stiction model).  A plant adds it to the drive torque
-    before :func:`forward_dynamics`; it is zero when both are zero (the default).
-
-    Returns
-    -------
-    list of float
-        [N m or N], one per joint.
-    """
+    """The joints' friction torque on the arm [N m or N]: ``-damping * q' - friction * sign(q')``,
+    ``sign(0) = 0``; a plant adds it to the drive torque (zero by default)."""
     _check_length(model, dq, "dq")
     return [-d * v - (f if v > 0.0 else -f if v < 0.0 else 0.0)
             for d, f, v in zip(model._damping, model._friction, dq)]

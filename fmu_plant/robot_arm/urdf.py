@@ -1,36 +1,8 @@
 """URDF -> :class:`fmu_plant.robot_arm.rigid_body.RobotModel`, at build time (standard library only).
 
-:func:`load_urdf` reads a URDF file or string and returns the arm's rigid-body
-model: the moving joints (revolute, continuous, prismatic) in depth-first
-order from the root link (a link's child joints in document order), each
-with its body, where every link attached through fixed joints is merged into
-the moving body it hangs from (mass, centre of mass and inertia combined with
-the parallel-axis theorem).  Links fixed to the root do not move and are left
-out.  URDF conventions:
-
-* ``<origin xyz="x y z" rpy="r p y"/>``: translation, then the fixed-axis
-  roll-pitch-yaw rotation ``R = Rz(yaw) Ry(pitch) Rx(roll)``; missing
-  attributes are zero.
-* ``<inertial>``: ``<origin>`` places the centre of mass and orients the
-  inertia tensor (the tensor is given in the rotated frame and is rotated into
-  the link frame: ``R I R^T``); a link without ``<inertial>`` is massless.
-* ``<axis xyz>`` defaults to ``1 0 0`` and is normalised.
-* ``<dynamics damping friction>`` default to 0; ``<limit>`` gives the joint's
-  limits (None when absent; lower/upper are None for a continuous joint).
-* ``<mimic>`` is not supported by the algorithms: the joint is simulated as an
-  independent joint and a :class:`URDFWarning` says so (pinocchio's default
-  URDF reader does the same).
-* A URDF has no gravity: the model gets ``gravity`` (default ``(0, 0, -9.81)``,
-  i.e. z up) and ``armature`` (default 0) from the arguments.
-
-Everything that makes a URDF unusable is a :class:`URDFError` (a
-``ValueError``) naming the element and its line: malformed XML, no
-``<robot>``, an unexpanded xacro file, a floating or planar joint (not
-supported: the arm has a fixed base and 1-DOF joints), a closed chain (a link
-with two parents) or a joint whose parent or child link does not exist, a
-negative mass, a physically impossible inertia (not positive semi-definite, or
-principal moments violating the triangle inequality; a zero tensor, a point
-mass, is fine), no moving joint, a zero-length axis, or an unreadable number.
+The moving joints in the URDF's tree order, each with its body (fixed links merged in); every
+problem is a :class:`URDFError` naming the element and its line.  How a URDF is read and what it
+refuses: docs/robots.md.
 """
 import keyword
 import math
@@ -170,13 +142,8 @@ def _compose(first, second):
 
 
 def rpy_matrix(rpy):
-    """Rotation matrix of URDF fixed-axis roll, pitch, yaw: ``Rz(yaw) Ry(pitch) Rx(roll)``.
-
-    Returns
-    -------
-    list of list of float
-        3x3 row-major; ``x_parent = R x_child``.
-    """
+    """The 3x3 row-major rotation of URDF fixed-axis roll, pitch, yaw, ``Rz(yaw) Ry(pitch) Rx(roll)``:
+    ``x_parent = R x_child``."""
     roll, pitch, yaw = rpy
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
@@ -427,25 +394,9 @@ def urdf_to_dict(source, gravity=None, armature=None):
 def load_urdf(source, gravity=None, armature=None):
     """Read a URDF into a :class:`~fmu_plant.robot_arm.rigid_body.RobotModel`.
 
-    Parameters
-    ----------
-    source : str, bytes or os.PathLike
-        A path to a ``.urdf`` file, or the URDF text itself (a string whose
-        first non-blank character is ``<``).
-    gravity : sequence of 3 floats, optional
-        Gravity in the root link's frame [m/s^2]; default ``(0, 0, -9.81)``.
-    armature : sequence of float, optional
-        Armature per moving joint (in the model's joint order) [kg m^2 or kg];
-        default zeros.
-
-    Returns
-    -------
-    RobotModel
-
-    Raises
-    ------
-    URDFError
-        Naming the element and line of what is wrong (see the module docstring).
+    ``source``: a path, or the URDF text itself (first non-blank character ``<``); ``gravity``
+    [m/s^2] in the root link's frame, default ``(0, 0, -9.81)``; ``armature`` per moving joint
+    [kg m^2 or kg], default zeros.  Raises :class:`URDFError` naming the element and line.
     """
     return RobotModel.from_dict(urdf_to_dict(source, gravity=gravity, armature=armature))
 
@@ -457,17 +408,9 @@ _C_KEYWORDS = frozenset(
 
 
 def robot_identifier(name):
-    """A valid identifier (ASCII letters, digits, underscores) made from a URDF robot name.
-
-    Accents are stripped, every other character becomes ``_``, a leading digit
-    gets a ``_`` prefix, and a Python or C keyword gets a ``_`` suffix; an empty
-    name gives ``"robot"``.  E.g. ``"ur5e (left)" -> "ur5e__left_"``, so the FMU
-    name ``robot_identifier(name) + "_Arm"`` is a valid model identifier.
-
-    Returns
-    -------
-    str
-    """
+    """A valid identifier (ASCII letters, digits, underscores) made from a URDF robot name, so that
+    ``robot_identifier(name) + "_Arm"`` is a model identifier: accents stripped, other characters
+    ``_``, a ``_`` before a leading digit and after a Python or C keyword, ``"robot"`` if empty."""
     text = unicodedata.normalize("NFKD", str(name)).encode("ascii", "ignore").decode("ascii")
     text = re.sub(r"[^A-Za-z0-9_]", "_", text.strip())
     if not text:

@@ -1,10 +1,8 @@
 """Rigid two-link arm: paper eq. (40), Table 1 (docs/mathematics.md section 1), in plain Python.
 
-``M(q) q'' + C(q, q') q' + G(q) = tau + d(t)``.  M, C and G are linear in six
-parameter groups (:class:`ArmConstants`), computed once from the physical
-parameters (:class:`ArmParameters`); every formula of eq. (40) is written once,
-below, on those groups.  The controllers use the same functions with the
-nominal masses as their model ``M0, C0, G0``.
+M, C and G are linear in six parameter groups (:class:`ArmConstants`), computed once from the
+physical parameters; each formula of eq. (40) is written once, on them.  The controllers use
+the same functions with the nominal masses as ``M0, C0, G0``.
 """
 import math
 from typing import NamedTuple

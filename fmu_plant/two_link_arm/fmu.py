@@ -1,11 +1,8 @@
 """``TwoLinkArm.fmu``: the arm of eq. (40) as an FMI 2.0 co-simulation slave.
 
-In each ``fmi2DoStep(t, h)`` the inputs ``tau + tau_ext`` are held and the
-dynamics are integrated over ``[t, t + h]`` with equal RK4 sub-steps no longer
-than ``max_internal_step``; the paper's disturbance d(t), with its 100 Hz
-component, is evaluated inside the sub-steps.  The default sub-step (0.5 ms)
-keeps q within 1e-8 rad of a solve_ivp reference (rtol 1e-11) over 10 s at a
-1 ms communication step (measured: 4.8e-9 rad on a spinning arm; see the tests).
+Each ``fmi2DoStep(t, h)`` holds ``tau + tau_ext`` and integrates with equal RK4 sub-steps no
+longer than ``max_internal_step``, the disturbance d(t) (100 Hz) evaluated inside them; the
+default 0.5 ms keeps q within 1e-8 rad of solve_ivp over 10 s (docs/fmus.md).
 """
 from fmu_common.slave import FmuSlave, positive
 from fmu_plant.substeps import checked_substeps

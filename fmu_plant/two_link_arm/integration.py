@@ -5,12 +5,8 @@ from fmu_plant.two_link_arm.dynamics import acceleration
 
 
 def integrate_held_torque(t, x, h, tau, k, disturbance, max_step):
-    """Integrate over ``[t, t + h]`` with equal classical RK4 sub-steps no longer than ``max_step``.
-
-    The number of sub-steps is ``ceil(h / max_step)``, so any ``h`` works,
-    including one that is not a multiple of ``max_step``.  ``k`` is the arm's
-    :class:`ArmConstants`; ``x = (q1, q2, dq1, dq2)``; returns the new state.
-    """
+    """Integrate over ``[t, t + h]`` with ``ceil(h / max_step)`` equal classical RK4 sub-steps (any ``h``
+    works); ``k`` is the arm's :class:`ArmConstants`, ``x = (q1, q2, dq1, dq2)``; returns the new state."""
     n = substeps(h, max_step)
     sub = h / n
     half, sixth = 0.5 * sub, sub / 6.0

@@ -1,17 +1,5 @@
-"""The controllers for any robot arm from its URDF: the shared interface for n joints and the nominal model.
-
-A robot controller FMU is a controller class of this package (each controller of
-``ansftsmc/models.py``) with :class:`RobotController` in front: the build bakes the
-robot (a :class:`fmu_plant.robot_arm.rigid_body.RobotModel` dict) into
-``robot``.  The nominal model M0, C0, G0 is that robot with the parameters
-``mass_scale`` (the paper's controller believes 80 % of the true masses:
-0.8), ``mass[i]``, ``armature[i]``, ``damping[i]``, ``friction[i]`` and
-``gravity``; each sample evaluates ``M0(q)`` and ``C0 q' + G0`` once (composite
-rigid body and recursive Newton-Euler in one kinematics pass) and hands them to
-the law, as the two-link arm's closed form does for the two-link FMUs.  The saturation limits ``tau_max[i]`` (with
-``limit_torque`` on) default to the URDF's effort limits.  Friction parameters are part of the model but not
-compensated by the laws (they are written for ``M q'' + C q' + G = tau``).
-"""
+"""The controllers for any robot arm from its URDF: a controller class with :class:`RobotController` in
+front, n joints, and the nominal model from the baked robot (docs/robots.md)."""
 from fmu_common.slave import positive
 from fmu_controller.sampled import DEFAULT_TAU_MAX
 from fmu_plant.robot_arm.joints import joint_labels, joint_types_of

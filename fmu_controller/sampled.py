@@ -1,12 +1,5 @@
-"""What every controller FMU of the project shares: its interface and the sampled-data timing.
-
-In each ``fmi2DoStep(t_k, h)`` a controller evaluates its law once on the
-inputs present at ``t_k`` (the reference and the arm's state at that instant)
-and outputs the torque ``tau_k``, held over ``[t_k, t_k + h]``, with no
-computation delay.  With ``limit_torque`` on, each torque is clipped to
-``[-tau_max, tau_max]`` (off by default, as in the paper).  Same inputs, outputs and units for every controller, so a
-user swaps controllers by changing one FMU file name.
-"""
+"""What every controller FMU shares: one interface (swap a controller by changing an FMU file name) and
+the sampled-data timing, the law once per step and ``tau`` held (docs/mathematics.md section 7)."""
 from fmu_common.slave import FmuSlave, positive
 from fmu_plant.two_link_arm.dynamics import NOMINAL_ARM, ArmParameters, mass_matrix_and_bias
 from fmu_plant.two_link_arm.parameters import declare_arm_parameters, read_arm_constants

@@ -1,12 +1,5 @@
-"""``ANSFTSMC.fmu``: the law of :mod:`fmu_controller.ansftsmc.law` as a sampled-data controller.
-
-Timing as in :mod:`fmu_controller.sampled`.  The adaptive gain b_hat is
-integrated over each step exactly, with ``||h S||`` and Phi held (see
-:func:`fmu_controller.ansftsmc.law.adaptive_gain_update`), so after
-``fmi2DoStep(t_k, h)`` the output b_hat belongs to ``t_k + h``; ``tau_k`` uses
-``b_hat(t_k)``.  With ``limit_torque`` on, b_hat is held over any step whose
-torque was limited (anti-windup by conditional integration).
-"""
+"""``ANSFTSMC.fmu``: the law of :mod:`fmu_controller.ansftsmc.law` as a sampled-data controller; b_hat
+is integrated exactly over the step (eq. 23) and held while a torque is limited (docs/fmus.md)."""
 from fmu_common.slave import closed_interval, open_interval, positive
 from fmu_controller.ansftsmc.law import B_HAT_START, SIGN, Gains, adaptive_gain_update, control_torque
 from fmu_controller.sampled import SampledController

@@ -1,18 +1,5 @@
-"""The ANSFTSMC law of Yang et al. (2022), Section 3, as pure functions (docs/mathematics.md section 2).
-
-Notation: ``sig^p(x) = |x|^p sign(x)``; e1 = q - qd, e2 = q' - qd' (eq. 5);
-z = e2 + k1 e1.  The functions work on sequences of any length n; the nominal
-model comes in as ``M0(q)`` and ``C0 q' + G0`` (the two-link arm's closed form or a
-URDF robot's, :meth:`fmu_controller.sampled.SampledController.nominal_terms`).
-
-Deviations from the printed paper, each argued in docs/mathematics.md section 2:
-
-* ``Phi = [1, ||q||, ||q'||^2]``: the paper prints ``[1, ||x1||, ||x1||]``, which
-  contradicts its own Assumption 1 (eq. 10).
-* ``b_hat(0)`` is not given by the paper; the default here is 0.1 each.
-* The switching function of (22) is ``sgn``; (39) uses ``tanh(S_i h_i)``, which is
-  generalised here to ``tanh(S_i h_i / epsilon)`` (epsilon = 1 is (39)).
-"""
+"""The ANSFTSMC law of Yang et al. (2022), Section 3, for n joints, as pure functions on the nominal
+``M0(q)`` and ``C0 q' + G0``; where it departs from the printed paper: docs/mathematics.md section 2."""
 import math
 import operator
 from typing import NamedTuple
@@ -37,7 +24,7 @@ class Gains(NamedTuple):
 
 
 def surface_constants(gains):
-    """What :func:`surface_terms` needs of the gains, computed once per sample:
+    """The gains as :func:`surface_terms` needs them, once per sample:
     ``(k1, 1/k2, 1 - 1/a, k2 a / (2a - 1), k1 a / (2a - 1), k2)``."""
     k1, k2, a = gains.k1, gains.k2, gains.a
     c = a / (2.0 * a - 1.0)
@@ -45,16 +32,8 @@ def surface_constants(gains):
 
 
 def surface_terms(x1, x2, constants):
-    """``(S_i, h_i, Psi_i)`` of one joint from its errors e1_i, e2_i: eqs. (11), (15), (16).
-
-    With ``z = e2 + k1 e1`` and ``p = |z|^(1 - 1/a)`` (computed once):
-    ``S_i = e1_i + k2 a / (2a - 1) sig^(2 - 1/a)(z)`` with ``sig^(2-1/a)(z) = z p`` (eq. 11);
-    ``h_i = k2 p`` (>= 0, and 0 at z = 0; eq. 15);
-    ``Psi_i = (1/k2) sig^(1/a)(z) + k1 a / (2a - 1) z`` with ``sig^(1/a)(z) = z / p``, 0 at z = 0
-    (eq. 16).  They satisfy ``h Psi = e2 + k1 S`` (eq. 17), which removes the singular ``h^-1``
-    that a direct derivation of the law (eq. 21) would contain.  ``constants``: of
-    :func:`surface_constants`.
-    """
+    """``(S_i, h_i, Psi_i)`` of one joint from its errors e1_i, e2_i and :func:`surface_constants`: eqs. (11),
+    (15), (16), from one power of ``z = e2 + k1 e1``; no ``h^-1`` (eq. 17; docs/mathematics.md section 2)."""
     k1, inv_k2, power, c_surface, c_psi, k2 = constants
     z = x2 + k1 * x1
     p = abs(z) ** power
@@ -90,11 +69,8 @@ def adaptive_gain_rate(hs_norm, phi, b_hat, gains):
 
 
 def adaptive_gain_update(hs_norm, phi, b_hat, gains, h):
-    """b_hat after a step of length h with ``||h S||`` and Phi held (zero-order hold).
-
-    Eq. (23) is then linear with constant forcing, so it is integrated exactly:
-    ``b(t+h) = b e^(-eta m h) + (||hS|| Phi / m) (1 - e^(-eta m h))``.
-    """
+    """b_hat after a step of length h with ``||h S||`` and Phi held: eq. (23) integrated exactly,
+    ``b(t+h) = b e^(-eta m h) + (||hS|| Phi / m) (1 - e^(-eta m h))``."""
     decay = math.exp(-gains.eta * gains.m * h)
     return [b * decay + hs_norm * f / gains.m * (1.0 - decay) for f, b in zip(phi, b_hat)]
 
@@ -109,15 +85,8 @@ class LawOutput(NamedTuple):
 
 
 def control_torque(q, dq, q_ref, dq_ref, ddq_ref, b_hat, gains, M0, bias0, function=SIGN, epsilon=1.0):
-    """The torque of eq. (22) (``function=SIGN``) or (39) (``TANH``) for n joints, from the nominal
-    model at q: ``M0`` = M0(q) (n x n, lists) and ``bias0`` = C0(q, q') q' + G0(q).
-
-    ``tau = -M0 [F* + lambda1 S + lambda2 sig^gamma(S) + (b_hat . Phi) sw(S h)]`` with
-    ``F* = F + Psi + k1 e2`` and ``F = -M0^-1 (C0 q' + G0) - qd''`` (eq. 6).  Multiplied out,
-    ``tau = C0 q' + G0 - M0 v`` with
-    ``v = -qd'' + Psi + k1 e2 + lambda1 S + lambda2 sig^gamma(S) + (b_hat . Phi) sw(h S)``:
-    no inverse of M0 is needed.  One pass over the joints (this is the FMU's hot path).
-    """
+    """The torque of eq. (22) (``function=SIGN``) or (39) (``TANH``) for n joints, from ``M0`` = M0(q) (n x n)
+    and ``bias0`` = C0 q' + G0: multiplied out, no inverse of M0 (docs/mathematics.md section 2); the hot path."""
     k1, lambda1, lambda2, gamma = gains.k1, gains.lambda1, gains.lambda2, gains.gamma
     constants = surface_constants(gains)
     sign = function == SIGN

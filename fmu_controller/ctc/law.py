@@ -1,13 +1,5 @@
-"""Computed-torque control (CTC), the textbook baseline control engineers compare against
-(e.g. Siciliano et al., Robotics, 2009, section 8.5.2): the nominal model's inverse dynamics
-with a PD correction on the tracking error,
-
-``tau = M0(q) (qd'' + Kd (qd' - q') + Kp (qd - q)) + C0(q, q') q' + G0(q)``.
-
-With an exact model the error obeys ``e'' + Kd e' + Kp e = 0`` per joint (critically damped
-for ``Kd = 2 sqrt(Kp)``); a model error (the paper's 80 % masses) and the disturbance leave a
-steady error that only larger gains reduce, which is what the sliding-mode laws address.
-"""
+"""Computed-torque control (CTC), the textbook baseline: the nominal model's inverse dynamics with a PD
+correction on the tracking error (docs/mathematics.md section 5)."""
 import operator
 from typing import NamedTuple
 

@@ -1,11 +1,5 @@
-"""Comparison B: non-singular fast terminal SMC after Yang & Yang (IJRNC 2011); paper eqs. (43)-(45).
-
-``S = e1 + sig^Gamma1(e1) + sig^Gamma2(e2)`` and
-``tau = -M0 [z2 S + (rho + z1) S / (||S|| + delta) + F + Gamma2^-1 (I + Gamma1 diag(|e1|^(Gamma1-1))) sig^(2-Gamma2)(e2)]``
-with ``F = -M0^-1 (C0 q' + G0) - qd''`` and ``rho = ||M0^-1|| (b0 + b1 ||q|| + b2 ||q'||)``
-(spectral norm).  The bounds b are known: this controller is not adaptive.
-``delta = 0`` (Fig. 18) makes ``S / ||S||`` a unit vector; it is taken as 0 at S = 0.
-"""
+"""Comparison B: non-singular fast terminal SMC after Yang & Yang (IJRNC 2011), paper eqs. (43)-(45), with
+known bounds (not adaptive); ``delta = 0`` is Fig. 18.  The formulas: docs/mathematics.md section 4."""
 import math
 from typing import NamedTuple
 
@@ -27,9 +21,8 @@ class NSFTSMCGains(NamedTuple):
 
 
 def control_torque(q, dq, q_ref, dq_ref, ddq_ref, gains, M0, bias0):
-    """``(tau, S)`` of eq. (43) for n joints (docs/mathematics.md section 6), from the nominal ``M0(q)`` and
-    ``bias0 = C0 q' + G0``; ``gains.Gamma1`` and ``Gamma2`` have one entry per joint.
-    ``||M0^-1||`` (spectral norm) is ``1 / lambda_min(M0)``, M0 being symmetric positive definite."""
+    """``(tau, S)`` of eq. (43) for n joints (docs/mathematics.md sections 4 and 6), from the nominal ``M0(q)``
+    and ``bias0 = C0 q' + G0``; ``gains.Gamma1`` and ``Gamma2`` have one entry per joint."""
     e1 = [x - y for x, y in zip(q, q_ref)]
     e2 = [x - y for x, y in zip(dq, dq_ref)]
     S = [x1 + sig(x1, g1) + sig(x2, g2) for x1, x2, g1, g2 in zip(e1, e2, gains.Gamma1, gains.Gamma2)]

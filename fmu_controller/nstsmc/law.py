@@ -1,17 +1,5 @@
-"""Comparison A: the non-singular terminal SMC of Feng, Yu, Man (Automatica 2002); paper eqs. (41)-(42).
-
-``s = e1 + C1 sig^r(e2)`` with ``r = mu2 / mu1`` (1 < r < 2) and
-``tau = tau0 + u0 + u1``:
-
-* ``tau0 = C0 q' + G0 + M0 qd''``
-* ``u0 = -(1/r) M0 C1^-1 sig^(2-r)(e2)``
-* ``u1``: the paper prints the bare unit vector ``-(1/r) w / ||w||`` with
-  ``w = [s^T C1 diag(|e2|^(r-1)) M0^-1]^T``, which has lost the uncertainty gain.
-  Feng 2002 scales the switching term by the bound: ``u1 = -w ||s|| ||A|| rho / ||w||^2``
-  with ``A = r C1 diag(|e2|^(r-1)) M0^-1``, ``w = A^T s`` and
-  ``rho = b0 + b1 ||q|| + b2 ||q'||^2`` (docs/mathematics.md section 3).  ``w = 0`` whenever
-  ``e2 = 0``; a small regulariser is added to ``||w||^2`` (and to ``||w||``).
-"""
+"""Comparison A: the non-singular terminal SMC of Feng, Yu, Man (Automatica 2002), paper eqs. (41)-(42):
+Feng's switching gain (``FENG``) or the paper's printed unit vector (``PRINTED``; docs/mathematics.md section 3)."""
 import math
 from typing import NamedTuple
 

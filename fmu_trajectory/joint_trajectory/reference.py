@@ -1,9 +1,6 @@
 """Joint reference of one joint: a minimum-jerk move plus a sine, with analytic derivatives.
 
-``qd(t) = q_start + (q_goal - q_start) s(u) + amplitude sin(2 pi f t + phase)``
-with ``u = (t - move_start) / duration`` clipped to [0, 1] and the minimum-jerk
-profile ``s(u) = 10 u^3 - 15 u^4 + 6 u^5`` (Flash and Hogan 1985): zero velocity
-and acceleration at both ends of the move.
+The formula (Flash and Hogan 1985): docs/mathematics.md section 6.
 """
 import math
 

@@ -1,21 +1,9 @@
 """Building the project's FMUs with pythonfmu, reproducibly, with the project's C shim.
 
-Each FMU's ``resources/`` holds a private copy of exactly the run-time modules
-its model imports (found by reading the imports, transitively, from the
-model's module), under a package named after the model and the digest of those
-sources, ``_ansftsmc_<model>_<digest>``.  So an FMU always runs the code it was
-built from, even in a process that has imported another version of the project
-(as the tests and ``fmpy`` scripts do); two builds of the same sources are
-identical (same guid, same modelDescription.xml, same zip bytes); and editing
-one model's law changes that FMU's guid and no other's.
-
-On Linux the binary ``binaries/linux64/<model>.so`` is the project's C shim
-(``ansftsmc/shim/*.c``, compiled with ``cc`` at build time), which forwards to
-pythonfmu's ``libpythonfmu-export.so``.  A self-contained FMU (the default) also
-carries a CPython runtime (``ansftsmc/runtime.py``), which the shim starts in a
-process without Python; a lean one (``self_contained=False``) loads the target's
-libpython.  Without a C compiler only lean FMUs with pythonfmu's plain binary
-can be built, and C hosts then need ``LD_PRELOAD=<libpython>``.
+Each FMU carries a private copy of exactly the modules its model imports, under a package named
+by their digest: it runs the code it was built from, two builds of the same sources are the same
+bytes, and editing one law changes that FMU's guid only.  See docs/design.md ("Building the FMUs")
+and docs/fmus.md ("What a target machine needs").
 """
 import ast
 import hashlib
@@ -300,27 +288,13 @@ class BuildError(RuntimeError):
 
 def build_fmu(model, build_dir=DEFAULT_BUILD_DIR, force=False, log=print, module=None, class_name=None,
               roots=(ROOT,), self_contained=True):
-    """Build ``<build_dir>/<model>.fmu`` unless it is up to date; return its path.
+    """Build ``<build_dir>/<model>.fmu`` unless it is up to date (or ``force``); return its path.
 
-    Parameters
-    ----------
-    model : str
-        The model name (the FMU's modelIdentifier): one of :data:`MODELS`, or any name
-        with ``module`` and ``class_name`` given.
-    build_dir : path
-        Folder to write the FMU to (created if missing).
-    force : bool
-        Rebuild even if the FMU is up to date.
-    log : callable
-        Where progress messages go.
-    module, class_name : str, optional
-        The model class (default: from :data:`MODELS`), a subclass of ``fmu_common.slave.FmuSlave``
-        named ``model``.
-    roots : sequence of path
-        Folders the model's module and the run-time packages are found in.
-    self_contained : bool
-        Carry a CPython runtime (runs on a Linux x86-64 machine without Python); False: a lean FMU,
-        which needs a CPython with a shared libpython on the target.
+    ``model``: the modelIdentifier, one of :data:`MODELS`, or any name with ``module`` and
+    ``class_name`` (an ``FmuSlave`` subclass named ``model``) given; ``log``: where progress goes;
+    ``roots``: the folders of the model's module and the run-time packages; ``self_contained``: carry
+    a CPython runtime (no Python needed on a Linux x86-64 target), else a lean FMU (a CPython with a
+    shared libpython needed).  Raises :class:`BuildError`.
     """
     from pythonfmu import FmuBuilder
 

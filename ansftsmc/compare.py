@@ -1,8 +1,7 @@
-"""The paper's comparisons (Section 4, Figs. 9-18) co-simulated, with numbers.
+"""The paper's comparisons (Section 4, Figs. 9-18) co-simulated, with numbers (docs/comparisons.md).
 
-Every case is the paper scenario with one controller FMU swapped in (same
-interface) and its own parameters; :func:`compare` runs them all and returns
-the results and a metrics table from :mod:`ansftsmc.metrics`.
+Every case is the paper scenario with one controller FMU swapped in (same interface) and its own
+parameters; :func:`compare` runs them all and returns the results and a metrics table.
 """
 import csv
 import math
@@ -22,29 +21,13 @@ PROPOSED = BY_NAME[PROPOSED_CONTROLLER].cases[0][0]
 
 
 def compare(fmu_dir, stop_time=10.0, step_size=1e-3, cases=None, progress=None, scenario="paper"):
-    """Co-simulate every case; return ``(results, rows)``.
+    """Co-simulate every case; return ``(results, rows)``: {label: structured array}, and one row per case
+    and joint (``controller``, ``joint``, the metrics).
 
-    Parameters
-    ----------
-    fmu_dir : path
-        Folder with the built FMUs.
-    scenario : str
-        The closed loop the controllers are swapped into (default the paper's).  For a
-        robot scenario whose controller is ``NAME_ANSFTSMC.fmu``, each case's FMU gets
-        the prefix ``NAME_`` (``NAME_NSTSMC.fmu``, ...).
-    stop_time, step_size : float
-        As for :func:`cosim.simulate` [s].
-    cases : dict, optional
-        label -> (controller FMU, parameters); default :data:`CASES`.
-    progress : callable, optional
-        Called with the label of each case before it runs.
-
-    Returns
-    -------
-    results : dict
-        label -> structured array of the run.
-    rows : list of dict
-        One row per case and joint: ``controller``, ``joint`` and the metrics.
+    ``fmu_dir``: the built FMUs; ``scenario``: the loop the controllers are swapped into (default the
+    paper's; for a robot's ``NAME_ANSFTSMC.fmu`` each case's FMU gets the prefix ``NAME_``);
+    ``stop_time``, ``step_size`` [s]; ``cases`` {label: (controller FMU, parameters)}, default
+    :data:`CASES`; ``progress(label)`` is called before each case.
     """
     results, rows = {}, []
     cases = cases or CASES

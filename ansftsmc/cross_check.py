@@ -1,12 +1,6 @@
-"""The project's FMI cross-check trees (``ansftsmc cross-check``, ``validate --cross-check``): its
-FMUs with the references committed beside their sources, recorded from the paper's loops, on the
-generic writer and validator of :mod:`cosim.cross_check` (which says what the rules ask).
-
-The project's FMUs have committed references beside their sources
-(``fmu_plant/two_link_arm/TwoLinkArm_in.csv``, ``_ref.csv``, ``_ref.opt``, ...), written by
-``ansftsmc cross-check --update-references`` and copied into the tree: the tree then checks that
-a user's build reproduces the project's results.
-"""
+"""The project's FMI cross-check trees (``ansftsmc cross-check``, ``validate --cross-check``), on
+:mod:`cosim.cross_check`: its FMUs with the references committed beside their sources, so that a
+tree checks that a user's build reproduces the project's results (docs/ci-kit.md)."""
 from pathlib import Path
 
 from ansftsmc.models import CONTROLLERS, PROPOSED

@@ -1,9 +1,7 @@
-"""The project's models, in one list: what `ansftsmc build` builds, the command line's controller
-choices, `compare`'s cases, the cross-check's loops and the FMUs of a URDF robot all derive from
-:data:`MODELS`.
+"""The project's models, in one list: the build, the command line's controller choices, ``compare``'s
+cases, the cross-check's loops and a URDF robot's FMUs all derive from :data:`MODELS`.
 
-Adding a controller is one folder (``fmu_controller/<name>/``: its law, its FMU class and its
-committed cross-check references) and one entry here.
+Adding a controller is one folder (``fmu_controller/<name>/``) and one entry here (docs/fmus.md).
 """
 from typing import NamedTuple
 

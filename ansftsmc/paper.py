@@ -17,16 +17,8 @@ def load(name_or_path, fmu_dir=None, **options):
 def paper_system(fmu_dir, controller_fmu="ANSFTSMC.fmu", parameters=None, record=None):
     """The Section 4 loop: PaperTrajectory -> controller -> TwoLinkArm, paper defaults everywhere.
 
-    Parameters
-    ----------
-    fmu_dir : path
-        Folder with the built FMUs.
-    controller_fmu : str
-        File name of the controller FMU in ``fmu_dir`` (``ANSFTSMC.fmu``, ``NSTSMC.fmu``, ``NSFTSMC.fmu``).
-    parameters : dict, optional
-        {component: {variable: value}} (the paper scenario itself needs none).
-    record : list of str, optional
-        Variables to record (default: every output).
+    ``controller_fmu``: the file name in ``fmu_dir`` (``ANSFTSMC.fmu``, ``NSTSMC.fmu``, ...);
+    ``parameters`` {component: {variable: value}} (the paper needs none); ``record``: default every output.
     """
     scenario = load("paper", fmu_dir=fmu_dir, overrides=parameters, components={"controller": controller_fmu})
     if record is not None:

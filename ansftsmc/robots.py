@@ -1,10 +1,7 @@
-"""FMUs for any robot arm from its URDF: ``ansftsmc build --urdf FILE [--name NAME]``.
+"""FMUs for any robot arm from its URDF: ``ansftsmc build --urdf FILE [--name NAME]`` (docs/robots.md).
 
-The URDF is read at build time (:func:`fmu_plant.robot_arm.urdf.load_urdf`); each FMU
-gets the robot baked in as a Python literal, in a generated module beside the
-project's run-time code, so the FMU needs neither the URDF nor a parser.  One FMU
-per model of the registry (``ansftsmc/models.py``): ``NAME_Arm``, ``NAME_Trajectory``
-and ``NAME_<controller>`` for each controller, with the two-link FMUs' variable names.
+The URDF is read at build time and the robot baked into each FMU as a Python literal, so the FMU
+needs neither the URDF nor a parser; one FMU per model of the registry (``ansftsmc/models.py``).
 """
 import keyword
 import re
@@ -65,31 +62,11 @@ def build_robot(urdf, build_dir=DEFAULT_BUILD_DIR, name=None, force=False, log=p
     """Build the FMUs of the robot in ``urdf`` (one per registry model) into ``build_dir``; return
     {model name: path}.
 
-    Parameters
-    ----------
-    urdf : path
-        The robot's URDF (fixed base; revolute, continuous and prismatic joints; fixed
-        joints merged into their parent; trees allowed).
-    build_dir : path
-        Where the FMUs are written.
-    name : str, optional
-        Prefix of the FMU names (default: the URDF's robot name made a valid identifier).
-    force : bool
-        Rebuild even if up to date.
-    log : callable
-        Where progress messages go.
-    nominal_urdf : path, optional
-        A second URDF of the same robot (same moving joints, in the same order, of the same
-        types) whose inertial parameters the controllers' nominal model M0, C0, G0 takes
-        (default: ``urdf``'s; the controllers' ``mass_scale`` scales either).
-    self_contained : bool
-        FMUs that carry a CPython runtime (default), or lean ones (see :func:`ansftsmc.build.build_fmu`).
-
-    Raises
-    ------
-    RobotBuildError
-        The URDF cannot be read or is not a supported robot (the message names the
-        element and line), or ``name`` is not a valid identifier; nothing is written.
+    ``name``: the FMU names' prefix (default the URDF's robot name made an identifier); ``force``,
+    ``log``, ``self_contained`` as for :func:`ansftsmc.build.build_fmu`; ``nominal_urdf``: a second
+    URDF of the same robot (same moving joints, order and types) for the controllers' nominal model
+    (default ``urdf``; ``mass_scale`` scales either).  Raises :class:`RobotBuildError` (an unreadable
+    or unsupported URDF, naming the element and line, or a bad ``name``); nothing is then written.
     """
     from fmu_plant.robot_arm.urdf import robot_identifier
 

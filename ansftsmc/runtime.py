@@ -1,11 +1,8 @@
 """The CPython runtime a self-contained FMU carries (``ansftsmc build``'s default).
 
-It is the build interpreter's own: its libpython (stripped), exactly the standard-library
-modules, pure and extension, that the FMU's Python code imports (read from the sources,
-transitively: the import closure), and the shared libraries those extension modules need that
-are not part of glibc or the C++ runtime. Nothing from site-packages. Pure modules are shipped
-as the interpreter's own compiled ``.pyc`` files, so nothing is compiled when the FMU loads.
-The shim (``shim/runtime.c``) starts it isolated from the host's environment.
+The build interpreter's libpython (stripped), exactly the standard-library modules the FMU's code
+imports (the import closure) as its own ``.pyc`` files, and the libraries their extension modules
+need beyond glibc and the C++ runtime; ``shim/runtime.c`` starts it isolated.  See docs/fmus.md.
 """
 import ast
 import functools

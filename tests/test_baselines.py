@@ -124,7 +124,7 @@ def test_nsftsmc_unit_vector_term_at_norm_zero_and_one():
 
 
 def test_defaults_are_the_papers_comparisons():
-    # reference_numpy transcribes Comparisons A and B (and delta = 0.01 of the README) independently
+    # reference_numpy transcribes Comparisons A and B (and delta = 0.01 of docs/mathematics.md section 4) independently
     def defaults(function):
         return {k: v.default for k, v in inspect.signature(function).parameters.items()
                 if v.default is not inspect.Parameter.empty}

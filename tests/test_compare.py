@@ -55,14 +55,14 @@ def test_ansftsmc_converges_faster_than_both_baselines(comparison, joint):
 @pytest.mark.parametrize("joint", [1, 2])
 def test_ansftsmc_sign_is_more_precise_than_nsftsmc_with_its_boundary_layer(comparison, joint):
     _, rows = comparison
-    # README: "about 100x more precise after 5 s" -- within a factor 2 of 100
+    # docs/comparisons.md: "about 100x more precise after 5 s" -- within a factor 2 of 100
     ratio = metric(rows, "NSFTSMC delta=0.01", joint, "max|e|(t>=5)") / metric(rows, PROPOSED, joint, "max|e|(t>=5)")
     assert 50 < ratio < 200
 
 
 @pytest.mark.parametrize("joint", [1, 2])
 def test_thin_boundary_layer_compromise(comparison, joint):
-    # README: tanh with eps = 0.01 converges as fast as (22), error about 4e-3 rad, total variation ~2e2 N.m
+    # docs/comparisons.md: tanh with eps = 0.01 converges as fast as (22), error about 4e-3 rad, total variation ~2e2 N.m
     _, rows = comparison
     thin = "ANSFTSMC tanh, eps=0.01"
     assert abs(metric(rows, thin, joint, "t_conv(0.01)") - metric(rows, PROPOSED, joint, "t_conv(0.01)")) < 0.05
@@ -72,7 +72,7 @@ def test_thin_boundary_layer_compromise(comparison, joint):
 
 @pytest.mark.parametrize("joint", [1, 2])
 def test_precision_claim_does_not_hold_for_the_chattering_free_variant(comparison, joint):
-    # what the README says: with (39), eps = 1, ANSFTSMC is *less* precise than NSFTSMC (delta 0.01),
+    # what docs/comparisons.md says: with (39), eps = 1, ANSFTSMC is *less* precise than NSFTSMC (delta 0.01),
     # and NSFTSMC with delta = 0 (which chatters) is more precise than ANSFTSMC (22)
     _, rows = comparison
     assert metric(rows, "ANSFTSMC (39) tanh, eps=1", joint, "max|e|(t>=5)") > \

@@ -29,6 +29,6 @@ def test_mass_robustness(fmu_dir, tmp_path):
     rows = [line.split() for line in run("mass_robustness.py", fmu_dir, tmp_path).splitlines()[1:]]
     table = {(float(m2), switching): float(error) for m2, switching, error, _ in rows}
     assert len(table) == 8
-    # README: law (22) holds 1e-4 rad up to 2 kg (+67 % mass)
+    # docs/scenarios.md: law (22) holds 1e-4 rad up to 2 kg (+67 % mass)
     assert table[(1.5, "sign")] < 1e-4 and table[(2.0, "sign")] < 1e-4
     assert table[(3.0, "sign")] > table[(2.0, "sign")]

@@ -157,7 +157,7 @@ def test_a_failing_step_names_the_component_the_time_and_the_message(fmu_dir, ma
     assert "needs 1000000 RK4 sub-steps of at most max_internal_step = 1e-09" in message
 
 
-#: the recommended ranges of the paper's Remark 5 (README, "Errors"), closed at both ends
+#: the recommended ranges of the paper's Remark 5 (docs/fmus.md, "Errors"), closed at both ends
 REMARK_5 = {"k1": (0.5, 5.0), "k2": (0.5, 5.0), "lambda1": (0.5, 5.0), "lambda2": (0.5, 5.0), "a": (1.1, 2.0),
             "gamma": (0.1, 0.9), "eta": (0.02, 0.2), "m": (5e-05, 0.1)}
 

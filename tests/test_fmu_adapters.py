@@ -144,7 +144,7 @@ def test_arm_applies_tau_plus_tau_ext(fmu_dir):
 
 @pytest.mark.parametrize("model", ["TwoLinkArm", "ANSFTSMC", "NSTSMC", "NSFTSMC"])
 def test_inputs_start_at_zero(fmu_dir, model):
-    # README: every input's default is 0; a host that never sets one gets the model at 0
+    # docs/fmus.md: every input's default is 0; a host that never sets one gets the model at 0
     md = read_model_description(str(fmu_dir / f"{model}.fmu"))
     inputs = [v for v in md.modelVariables if v.causality == "input"]
     assert inputs and all(float(v.start) == 0.0 for v in inputs)
@@ -171,7 +171,7 @@ def test_two_link_controllers_declare_one_gain_per_joint(fmu_dir, model, vectors
 
 @pytest.mark.parametrize("model", ["ANSFTSMC", "NSTSMC", "NSFTSMC"])
 def test_torque_limit_is_off_by_default_and_tau_max_is_1000(fmu_dir, model):
-    # README: limit_torque defaults to false, tau_max to 1000 N.m; a reference acceleration of
+    # docs/fmus.md: limit_torque defaults to false, tau_max to 1000 N.m; a reference acceleration of
     # 3000 rad/s^2 asks for more than 1000 N.m on both joints
     inputs = {"ddq_ref[1]": 3000.0, "ddq_ref[2]": -3000.0}
     free, _ = torque(fmu_dir, model, {}, inputs)

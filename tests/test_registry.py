@@ -1,6 +1,6 @@
 """The registry of models (ansftsmc/models.py) is the one list: the build, the command line's
 choices, compare's cases, the cross-check's loops, URDF builds, the committed references and the
-README's table of FMUs all have exactly its models."""
+tables of FMUs of the README and docs/fmus.md all have exactly its models."""
 import re
 from pathlib import Path
 

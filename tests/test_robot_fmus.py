@@ -118,7 +118,7 @@ def test_robot_controller_torque_equals_numpy_and_pinocchio(robot_dir, controlle
 
 @pytest.mark.parametrize("controller", ["ANSFTSMC", "NSTSMC", "NSFTSMC"])
 def test_robot_controllers_start_at_zero_inputs_and_the_urdfs_masses(robot_dir, controller):
-    # README ("Your own robot"): the variables are the two-link FMUs' (every input starts at 0) and the
+    # docs/robots.md: the variables are the two-link FMUs' (every input starts at 0) and the
     # nominal model is the URDF's, mass_scale scaling it (the paper's 0.8 is set, not the default).
     # Bugs caught: an input's start other than 0, a default mass_scale other than 1 (the robot tests
     # set every input and mass_scale, so neither default was exercised).
@@ -132,7 +132,7 @@ def test_robot_controllers_start_at_zero_inputs_and_the_urdfs_masses(robot_dir, 
     assert mass_scale.causality == "parameter" and float(mass_scale.start) == 1.0
     # with nothing set, q = q_ref = 0, q' = q_ref' = q_ref'' = 0: every law's error terms vanish
     # (e = 0, S = 0, sgn(0) = 0) and tau = C0 q' + G0 = G0(0), the gravity torque of the URDF's masses
-    # (pinocchio, the README's default gravity (0, 0, -9.81))
+    # (pinocchio, docs/robots.md's default gravity (0, 0, -9.81))
     model = pin.buildModelFromUrdf(str(UR5_URDF))
     model.gravity.linear = np.array([0.0, 0.0, -9.81])
     expected = pin.computeGeneralizedGravity(model, model.createData(), np.zeros(6))
@@ -213,7 +213,7 @@ def arm_state(robot_dir, name, values, n, h):
 
 
 def test_robot_arm_applies_its_friction_against_the_motion(robot_dir):
-    # README: damping[i] and friction[i] are viscous and Coulomb friction, applied by the plant:
+    # docs/robots.md: damping[i] and friction[i] are viscous and Coulomb friction, applied by the plant:
     # M q'' + C q' + G = tau + tau_ext - damping q' - friction sign(q') (bug caught: the friction
     # torque subtracted from the drive torque, i.e. friction that pushes the motion)
     rng = np.random.default_rng(5)
@@ -288,7 +288,7 @@ def test_robot_arm_refuses_a_non_finite_state_and_keeps_the_last_finite_one(robo
 
 
 def test_robot_fmus_name_their_urdf_joints_and_declare_units_per_joint_type(robot_dir):
-    # README: "every variable's description names its URDF joint, e.g. tau[2]: 'Drive torque or force
+    # docs/robots.md: "every variable's description names its URDF joint, e.g. tau[2]: 'Drive torque or force
     # on joint 2 (shoulder_lift_joint, revolute)'", joints numbered 1..n in the URDF's tree order
     # (pinocchio's order), "with units per joint type (rad, rad/s, N.m for revolute joints ...)"
     joints = list(pin.buildModelFromUrdf(str(UR5_URDF)).names)[1:]
@@ -445,7 +445,7 @@ def test_robot_fmu_state_before_initialisation(robot_dir, fmu):
 
 
 def test_robot_arms_default_substep_is_the_two_link_arms(robot_dir):
-    # README "Your own robot": the variables are the two-link FMUs', whose max_internal_step is 0.5 ms
+    # docs/robots.md: the variables are the two-link FMUs', whose max_internal_step is 0.5 ms
     # by default; with the default a step of 10 ms is 20 RK4 sub-steps on pinocchio's aba (bug caught:
     # another default, e.g. one sub-step per step)
     defaults = {}
@@ -473,7 +473,7 @@ def test_the_robot_arms_substep_limit_is_inclusive(robot_dir):
 
 
 def test_trajectory_defaults_are_the_documented_ones(robot_dir):
-    # README "Your own robot": q_start = q_goal = 0, move_start = 0 s, duration = 2 s, amplitude = 0,
+    # docs/robots.md: q_start = q_goal = 0, move_start = 0 s, duration = 2 s, amplitude = 0,
     # frequency = 0.5 Hz, phase = 0.  Observable through the outputs: with only q_goal and amplitude set,
     # the move starts at t = 0, ends at t = 2 s, and the sine has period 2 s.
     fmu = Instance(robot_dir / "UR5_Trajectory.fmu")

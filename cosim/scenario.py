@@ -53,7 +53,7 @@ def scenario_names(scenario_dirs):
 def scenario_path(name_or_path, scenario_dirs=()):
     """The file of a scenario name (``"paper"``, looked up in ``scenario_dirs``) or of a path."""
     path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
+    if path.suffix == ".toml" or path.is_file():
         return path
     for directory in scenario_dirs:
         candidate = Path(directory) / f"{name_or_path}.toml"

@@ -75,6 +75,30 @@ def _annotation(parent, kind):
     return SubElement(annotations, _tag("ssc", "Annotation"), {"type": kind})
 
 
+def initialization_order(system, descriptions):
+    """The components so that each comes after those whose outputs its connected outputs need at
+    initialisation (the model descriptions' InitialUnknowns; none declared: all inputs); else in step order.
+
+    Engines that initialise in the archive's order and cut a loop of connections before its first
+    component (FMU containers) then cut it where no initial value depends on the cut.
+    """
+    ends = [(source.split(".", 1), target.split(".", 1)) for source, target in system.connections]
+    sources = {(c, v) for (c, v), _ in ends}                    # the connected outputs
+    needs = {name: set() for name in system.components}         # component -> those it needs at start
+    for (sc, _), (tc, tv) in ends:
+        for unknown in descriptions[tc].initialUnknowns:
+            if (tc, unknown.variable.name) in sources and sc != tc and (
+                    unknown.dependencies is None or tv in {d.name for d in unknown.dependencies}):
+                needs[tc].add(sc)
+    order, remaining = [], system.step_order()
+    while remaining:
+        ready = [name for name in remaining if not needs[name] & set(remaining)]
+        name = (ready or remaining)[0]
+        order.append(name)
+        remaining.remove(name)
+    return order
+
+
 def system_structure_xml(scenario, descriptions, sources, bindings, worker_threads=0):
     """``SystemStructure.ssd`` of ``scenario`` as bytes; ``bindings`` = {component: .ssv path};
     ``worker_threads`` for libcosim (None: libcosim's default)."""
@@ -91,7 +115,7 @@ def system_structure_xml(scenario, descriptions, sources, bindings, worker_threa
         for endpoint in (source, target):
             component, variable = endpoint.split(".", 1)
             connected.setdefault(component, []).append(variable)
-    for name in system.step_order():
+    for name in initialization_order(system, descriptions):
         md = descriptions[name]
         component = SubElement(elements, _tag("ssd", "Component"), {
             "name": name, "type": "application/x-fmu-sharedlibrary", "source": sources[name]})

@@ -88,3 +88,22 @@ def test_the_system_parameters_and_a_run_override(fmus):
     base.parameters = {"ramp": {"rate": 2.0}}
     assert simulate(base, stop_time=1.0, step_size=0.5)["ramp.y"][-1] == 2.0
     assert simulate(base, stop_time=1.0, step_size=0.5, parameters={"ramp": {"rate": 5.0}})["ramp.y"][-1] == 5.0
+
+
+@pytest.mark.parametrize("declared, expected", [(None, ["last", "ramp", "integ"]), ("", ["last", "integ", "ramp"])])
+def test_the_archive_lists_a_component_after_those_its_initial_outputs_need(fmus, tmp_path, declared, expected):
+    # ramp -> integ -> last. An InitialUnknown without dependencies depends on every known (FMI 2.0,
+    # 2.2.8): integ's x on u, so integ after the ramp; with dependencies="" on none: the step order stays
+    from fmpy import read_model_description
+
+    from cosim.ssp import initialization_order
+    text = model_description("Integrator")
+    if declared is not None:
+        text = text.replace('<InitialUnknowns><Unknown index="2"/>',
+                            f'<InitialUnknowns><Unknown index="2" dependencies="{declared}"/>')
+    (tmp_path / "integrator.xml").write_text(text)
+    integrator = read_model_description(str(tmp_path / "integrator.xml"))
+    chain = System(components={"last": fmus["Integrator"], "integ": fmus["Integrator"], "ramp": fmus["Ramp"]},
+                   connections=[("ramp.y", "integ.u"), ("integ.x", "last.u")])
+    descriptions = {"ramp": read_model_description(fmus["Ramp"]), "integ": integrator, "last": integrator}
+    assert initialization_order(chain, descriptions) == expected

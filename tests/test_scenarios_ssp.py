@@ -130,7 +130,8 @@ def test_exported_ssp_validates_and_matches_the_jacobi_master(fmu_dir, tmp_path)
     scenario = load("paper", fmu_dir=fmu_dir, overrides=overrides)
     archive = export_ssp(scenario, tmp_path / "loop.ssp")
     ssd = read_ssd(str(archive), validate=True)   # against the SSP 1.0 schema fmpy ships (and each .ssv)
-    assert [c.name for c in ssd.system.elements] == ["controller", "plant", "reference"]
+    # in initialisation order: the arm's initial angles need no torque, the controller's torque needs them
+    assert [c.name for c in ssd.system.elements] == ["plant", "reference", "controller"]
     parameters = system_parameter_set(ssd)
     # the enumeration is written as its Integer twin, which every importer can set
     assert sorted((p.name, p.type, p.value) for p in parameters.parameters) == [
@@ -154,3 +155,9 @@ def test_conflicting_enumeration_and_twin_are_refused(fmu_dir):
         load("paper", fmu_dir=fmu_dir, overrides={"controller": {"switching": "tanh", "switching_code": 1}})
     agreeing = load("paper", fmu_dir=fmu_dir, overrides={"controller": {"switching": "tanh", "switching_code": 2}})
     assert agreeing.system.parameters["controller"] == {"switching": "tanh", "switching_code": 2}
+
+
+def test_a_folder_named_like_a_scenario_does_not_hide_it(fmu_dir, tmp_path, monkeypatch):
+    (tmp_path / "paper").mkdir()          # e.g. the output folder of an earlier run
+    monkeypatch.chdir(tmp_path)
+    assert load("paper", fmu_dir=fmu_dir).name == "paper"

@@ -198,7 +198,7 @@ def command_run(args):
 
 
 def command_export_ssp(args):
-    from cosim.ssp import export_ssp
+    from ansftsmc.ssp import export_ssp
 
     _build_for(args, (lambda *_: None) if args.quiet else print)
     threads = None if args.libcosim_threads < 0 else args.libcosim_threads

@@ -7,6 +7,7 @@ the FMI error state.  See docs/design.md ("The FMI plumbing").
 """
 import json
 import math
+import os
 import sys
 import traceback
 
@@ -17,6 +18,9 @@ from fmu_common.model_description import build_model_description
 
 INSTANTIATED, INITIALIZATION, STEP, TERMINATED, ERROR = (
     "instantiated", "initialization mode", "step mode", "terminated", "error")
+#: in an FMU's resources: {variable: value}, the start values of that copy of the FMU (see
+#: ansftsmc/start_values.py, which writes it and the same values into modelDescription.xml)
+START_VALUES_FILE = "start_values.json"
 
 
 class FmuError(Exception):
@@ -169,6 +173,7 @@ class FmuSlave(Fmi2Slave):
         self._mode = INSTANTIATED
         self.time = 0.0
         self.declare()
+        self._apply_start_values()
         self._real_input_vrs = [v.value_reference for v in self.variables
                                 if v.causality == "input" and v.base_type == "Real"]
         self._settable = {}
@@ -284,6 +289,35 @@ class FmuSlave(Fmi2Slave):
                 if v not in found:
                     found.append(v)
         return sorted(found, key=self.variables.index)
+
+    def _apply_start_values(self):
+        """Take the start values of ``resources/start_values.json``, if the FMU has one."""
+        path = os.path.join(self.resources, START_VALUES_FILE) if self.resources else None
+        if path is None or not os.path.exists(path):
+            return
+        try:
+            with open(path, encoding="utf-8") as file:
+                values = json.load(file)
+            if not isinstance(values, dict):
+                raise ValueError("it must hold one JSON object, {variable: value}")
+            for name, value in values.items():
+                self._set_start(name, value)
+        except Exception as exc:
+            # logged now and the instance unusable: every later call fails and names the state
+            self.log(f"fmi2Instantiate: cannot use resources/{START_VALUES_FILE}: {exc}", Fmi2Status.error)
+            self._mode = ERROR
+
+    def _set_start(self, name, value):
+        variable = self._by_name.get(name)
+        if variable is None or variable.causality not in ("parameter", "input"):
+            raise ValueError(f"{name!r} is not a parameter or an input of {type(self).__name__}")
+        kinds = {"Real": (int, float), "Integer": (int,), "Boolean": (bool,)}[variable.base_type]
+        if isinstance(value, bool) != (variable.base_type == "Boolean") or not isinstance(value, kinds):
+            raise ValueError(f"{name} = {value!r} is not a {variable.base_type} value")
+        if variable.base_type == "Real":
+            value = float(value)
+        variable.start = value
+        self._values[variable.base_type][variable.value_reference] = value
 
     # ---- value access for the models ---------------------------------------------------
 

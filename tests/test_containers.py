@@ -57,15 +57,16 @@ def fmucontainer():
     return tool
 
 
-def container(build_dir, folder, case, fmi_version, extra=()):
-    """``export-ssp`` of the case, then ``fmucontainer -container loop.ssp:0.001 -fmi N``: the container's path."""
-    settings = CASES[case]
+def container(build_dir, folder, case, fmi_version, cli=None):
+    """``export-ssp`` of the case (or of the paper loop with ``cli``), then ``fmucontainer -container
+    loop.ssp:0.001 -fmi N``: the container's path and the toolbox's log."""
+    settings = CASES.get(case, {})
     folder.mkdir(parents=True, exist_ok=True)
     done = subprocess.run([sys.executable, "-m", "ansftsmc", "export-ssp", settings.get("scenario", "paper"),
-                           "-o", str(folder / "loop.ssp"), "--build-dir", str(build_dir), "-q", *settings["cli"]],
-                          capture_output=True, text=True)
+                           "-o", str(folder / "loop.ssp"), "--build-dir", str(build_dir), "-q",
+                           *(settings["cli"] if cli is None else cli)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    done = subprocess.run([fmucontainer(), "-container", "loop.ssp:0.001", "-fmi", str(fmi_version), *extra],
+    done = subprocess.run([fmucontainer(), "-container", "loop.ssp:0.001", "-fmi", str(fmi_version)],
                           cwd=folder, capture_output=True, text=True)
     assert done.returncode == 0 and (folder / "loop.fmu").exists(), done.stdout + done.stderr
     return folder / "loop.fmu", done.stdout + done.stderr
@@ -151,3 +152,12 @@ def test_archive_lists_the_plant_before_the_controller_and_its_fmus_carry_the_pa
     (tmp_path / "plant.fmu").write_bytes(plant)
     m2 = next(v for v in read_model_description(str(tmp_path / "plant.fmu")).modelVariables if v.name == "m2")
     assert float(m2.start) == 1.8
+
+
+def test_an_fmu_error_in_the_container_is_an_error_with_the_fmus_message(build_dir, tmp_path):
+    fmu, _ = container(build_dir, tmp_path, None, 2, cli=["--set", "controller.a=0.9"])
+    messages = []
+    with pytest.raises(Exception, match="fmi2ExitInitializationMode failed with status 3"):
+        simulate_fmu(str(fmu), stop_time=1.0, step_size=1e-3, output=["plant.q[1]"],
+                     logger=lambda *args: messages.append((args[2], args[4].decode())))
+    assert (3, "controller.fmu: parameter a = 0.9 is out of range; it must lie in (1.0, inf)") in messages

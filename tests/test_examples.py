@@ -32,3 +32,8 @@ def test_mass_robustness(fmu_dir, tmp_path):
     # docs/scenarios.md: law (22) holds 1e-4 rad up to 2 kg (+67 % mass)
     assert table[(1.5, "sign")] < 1e-4 and table[(2.0, "sign")] < 1e-4
     assert table[(3.0, "sign")] > table[(2.0, "sign")]
+
+
+def test_closed_loop_container(fmu_dir, tmp_path):
+    out = run("closed_loop_container.py", fmu_dir, tmp_path)
+    assert float(out.split("from our Jacobi master: ")[1].split(" rad")[0]) <= 1e-9

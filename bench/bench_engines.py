@@ -17,7 +17,11 @@ has no way to choose); Ecos 0.7.2 (ecospy) from the archive and through its API.
 worker-thread case again with the process on one CPU (``os.sched_setaffinity``: the engine's
 threads inherit it), and Ecos with the shim's gate not spinning.  Then what the engines cost by
 themselves: the same loop with no-op C FMUs (``bench/noop_fmu.c`` in copies of the FMUs: same
-model descriptions, no Python, nothing computed).
+model descriptions, no Python, nothing computed).  And the FMU containers of the FMU Manipulation
+Toolbox 2.0 built from the archive (``fmucontainer -container loop.ssp:0.001``, FMI 2.0 and 3.0
+interfaces), run by fmpy's ``simulate_fmu`` (its own per-step loop in Python) and, the FMI 2.0 one, by
+our master as a one-component system (our C stepping loop: the container's own cost beside ours),
+also with the no-op C FMUs inside.
 """
 import argparse
 import json
@@ -52,6 +56,12 @@ CASES = [
     ("no-op C FMUs: libcosim, SSP, default worker threads", "noop-libcosim-ssp-threads"),
     ("no-op C FMUs: libcosim, SSP, default worker threads, process on one CPU", "noop-libcosim-ssp-threads-pinned"),
     ("no-op C FMUs: Ecos, SSP", "noop-ecos-ssp"),
+    ("container FMI 2.0, in fmpy's simulate_fmu", "container-fmi2-fmpy"),
+    ("container FMI 3.0, in fmpy's simulate_fmu", "container-fmi3-fmpy"),
+    ("container FMI 2.0, in our master", "container-fmi2-ours"),
+    ("no-op C FMUs: container FMI 2.0, in fmpy's simulate_fmu", "noop-container-fmi2-fmpy"),
+    ("no-op C FMUs: container FMI 2.0, in our master", "noop-container-fmi2-ours"),
+    ("no-op C FMUs: fmpy's simulate_fmu around one (the controller's)", "noop-fmpy-alone"),
 ]
 
 
@@ -79,6 +89,20 @@ def run_case(case, fmu_dirs, archives, stop_time):
                                 parameter_set=scenario.name)
     if case == "ecos-api":
         return engines.ecos_system(scenario.system, stop_time, STEP, RECORD)
+    if case.startswith("container-"):
+        container = archives[fmus][case.split("-")[1]]
+        if case.endswith("-fmpy"):
+            from fmpy import simulate_fmu
+            return simulate_fmu(container, stop_time=stop_time, step_size=STEP, output_interval=STEP, output=RECORD)
+        from cosim import System
+        names = [f"loop.{name}" for name in RECORD]
+        result = simulate(System(components={"loop": container}, record=names), stop_time=stop_time, step_size=STEP,
+                          master="jacobi")
+        return result.astype([("time", float)] + [(name, float) for name in RECORD])
+    if case == "fmpy-alone":
+        from fmpy import simulate_fmu
+        return simulate_fmu(str(Path(fmu_dirs[fmus]) / "ANSFTSMC.fmu"), stop_time=stop_time, step_size=STEP,
+                            output_interval=STEP, output=["tau[1]", "tau[2]"])
     raise ValueError(case)
 
 
@@ -134,6 +158,7 @@ def main():
 
     from ansftsmc.build import build_all
     from ansftsmc.paper import load
+    from ansftsmc.ssp import export_ssp as export_with_start_values
     from cosim.ssp import export_ssp
 
     work = Path(tempfile.mkdtemp(prefix="bench_engines_"))
@@ -146,6 +171,13 @@ def main():
         archives[fmus] = {"calling thread": str(export_ssp(scenario, work / f"{fmus}.ssp")),
                           "worker threads": str(export_ssp(scenario, work / f"{fmus}_threads.ssp",
                                                            worker_threads=None))}
+        loop = work / fmus / "loop.ssp"
+        export_with_start_values(scenario, loop)
+        for version in (2, 3):
+            subprocess.run([str(Path(sys.executable).parent / "fmucontainer"), "-container", "loop.ssp:0.001",
+                            "-fmi", str(version)], cwd=loop.parent, check=True, capture_output=True)
+            archives[fmus][f"fmi{version}"] = str(loop.parent / f"loop_fmi{version}.fmu")
+            (loop.parent / "loop.fmu").rename(archives[fmus][f"fmi{version}"])
     config = json.dumps({"fmu_dirs": {k: str(v) for k, v in fmu_dirs.items()}, "archives": archives})
     rows, results = [], {}
     for label, case in CASES:
@@ -176,6 +208,8 @@ def main():
         result = results[case]
         agreement = ("(no model)" if case.startswith("noop-") else
                      f"{max(np.abs(result[name] - reference[name]).max() for name in ANGLES):.1e}")
+        if case.startswith("noop-") or case == "fmpy-alone":
+            agreement = "(no model)"
         lines.append(f"| {label} | {wall:.3f} | {wall / n_steps * 1e6:.0f} | {args.stop_time / wall:.1f} |"
                      f" {wall / base:.2f} | {agreement} |")
     walls = {case: t for _, case, t in [r for r in rows if len(r) == 3]}
@@ -201,6 +235,18 @@ def main():
                       f" it costs {walls['noop-ecos-ssp'] / n_steps * 1e6:.0f} us per step; the shim's gate (one thread"
                       " at a time into Python, the others spinning for up to 50 us before they sleep) takes the"
                       f" paper loop from {walls['ecos-ssp-nospin']:.2f} s (waiters sleep) to {walls['ecos-ssp']:.2f} s."]
+    if all(case in walls for case in ("container-fmi2-ours", "noop-container-fmi2-ours", "container-fmi2-fmpy",
+                                      "noop-container-fmi2-fmpy", "noop-fmpy-alone")):
+        def per_step(case):
+            return walls[case] / n_steps * 1e6
+        lines += ["", f"The container: {walls['container-fmi2-ours'] / base:.2f}x our Jacobi master when our master"
+                      f" runs it, {walls['container-fmi2-fmpy'] / base:.2f}x in fmpy's simulate_fmu. With no-op C"
+                      f" FMUs inside it costs {per_step('noop-container-fmi2-ours'):.1f} us per step in our master"
+                      f" and {per_step('noop-container-fmi2-fmpy'):.1f} us in fmpy, whose loop around one no-op FMU"
+                      f" alone costs {per_step('noop-fmpy-alone'):.1f} us per step: fmpy's Python loop, not the"
+                      " container, is what simulate_fmu adds. Per step, the container with our FMUs costs"
+                      f" {per_step('container-fmi2-ours') - per_step('ours-jacobi'):+.1f} us against our master"
+                      " stepping the same FMUs."]
     gauss_seidel = results.get("ours-gs")
     if gauss_seidel is not None:
         difference = max(np.abs(gauss_seidel[name] - reference[name]).max() for name in ANGLES)

@@ -23,7 +23,8 @@ from ansftsmc.paper import load
 from cosim import simulate
 from no_python import namespaces_available, without_python
 
-C_HOST = Path(__file__).resolve().parent / "c_host" / "fmi2_csv_host.c"
+C_HOSTS = {2: Path(__file__).resolve().parent / "c_host" / "fmi2_csv_host.c",     # fmuCheck's calling sequence
+           3: Path(__file__).resolve().parent / "c_host" / "fmi3_cs_host.c"}     # fmusim's
 CASES = {
     "paper": {"stop_time": 10.0, "cli": []},
     "NSFTSMC": {"stop_time": 3.0, "cli": ["--controller", "NSFTSMC"], "components": {"controller": "NSFTSMC.fmu"}},
@@ -114,26 +115,28 @@ def test_container_in_fmpy_equals_our_jacobi_master(build_dir, tmp_path, ours, c
         assert np.abs(np.diff(result["controller.tau[1]"])).sum() < 0.1 * np.abs(np.diff(paper["controller.tau[1]"])).sum()
 
 
-def test_fmi2_container_in_a_c_host_without_python_equals_our_jacobi_master(build_dir, tmp_path, ours):
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_container_in_a_c_host_without_python_equals_our_jacobi_master(build_dir, tmp_path, ours, fmi_version):
     assert namespaces_available() is None, namespaces_available()
-    fmu, _ = container(build_dir, tmp_path, "paper", 2)
-    compiler = shutil.which("gcc") or shutil.which("cc")
-    host = tmp_path / "fmi2_csv_host"
-    subprocess.run([compiler, "-O1", "-Wall", "-o", str(host), str(C_HOST),
+    fmu, _ = container(build_dir, tmp_path, "paper", fmi_version)
+    source = C_HOSTS[fmi_version]
+    host = tmp_path / source.stem
+    subprocess.run([shutil.which("gcc") or shutil.which("cc"), "-O1", "-Wall", "-Werror", "-o", str(host), str(source),
                     f"-I{Path(__import__('fmpy').__file__).parent / 'c-code'}", "-ldl"], check=True)
     description = read_model_description(str(fmu))
     vrs = {v.name: v.valueReference for v in description.modelVariables}
     unzipped = extract(str(fmu), unzipdir=str(tmp_path / "unzipped"))
     names = record("paper")
-    done = subprocess.run(without_python([host, unzipped, description.coSimulation.modelIdentifier, description.guid,
-                                          0.0, 10.0, 1e-3, "-", tmp_path / "out.csv",
-                                          *(f"out:{n}={vrs[n]}" for n in names)]),
-                          capture_output=True, text=True, timeout=300)
+    arguments = [unzipped, description.coSimulation.modelIdentifier, description.guid, 0.0, 10.0, 1e-3]
+    if fmi_version == 2:
+        arguments += ["-", tmp_path / "out.csv", *(f"out:{n}={vrs[n]}" for n in names)]
+    else:
+        arguments += [tmp_path / "out.csv", *(f"{n}={vrs[n]}" for n in names)]
+    done = subprocess.run(without_python([host, *arguments]), capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     rows = list(csv.reader((tmp_path / "out.csv").read_text().splitlines()))
     data = {name: np.array([float(row[i]) for row in rows[1:]]) for i, name in enumerate(rows[0])}
     expected = ours("paper")
-    # the host adds h to t at each step (as fmuCheck does): times agree to rounding
     np.testing.assert_allclose(data["time"], expected["time"], rtol=0, atol=1e-9)
     for name in names:
         np.testing.assert_allclose(data[name], expected[name], rtol=0, atol=1e-9 if ".q[" in name else 1e-6,

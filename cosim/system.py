@@ -3,6 +3,7 @@
 Nothing here instantiates an FMU.  Each model description is parsed once per
 FMU file per process (:func:`model_description`) and passed down from there.
 """
+import difflib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -174,11 +175,20 @@ class ComponentDescription:
         try:
             return self.variables[name]
         except KeyError:
-            close = [v for v in self.variables if v.split("[")[0] == name.split("[")[0]]
-            hint = f"; did you mean {', '.join(close)}?" if close else \
-                f"; its variables are {', '.join(self.variables)}"
-            raise SystemDescriptionError(f"component '{self.name}' ({self.path}) has no variable '{name}'{hint}",
-                                         key) from None
+            raise SystemDescriptionError(f"component '{self.name}' ({self.path}) has no variable '{name}'"
+                                         f"{self._hint(name)}", key) from None
+
+    def _hint(self, name):
+        """"; did you mean ...?" with the closest names, else the names by causality."""
+        close = [v for v in self.variables if v.split("[")[0] == name.split("[")[0]] or \
+            difflib.get_close_matches(name, self.variables, n=3, cutoff=0.7)
+        if close:
+            return f"; did you mean {', '.join(close)}?"
+        groups = {}
+        for variable in self.variables.values():
+            groups.setdefault(variable.causality, []).append(variable.name.split("[")[0])
+        return "; " + "; ".join(f"its {causality}s: {', '.join(dict.fromkeys(names))}"
+                                for causality, names in groups.items())
 
 
 def _a(word):

@@ -19,11 +19,19 @@ from cosim.system import (GAUSS_SEIDEL, JACOBI, SystemDescriptionError, check_pa
 
 
 class CosimError(Exception):
-    """An FMU call failed during the co-simulation; the message names the component and time."""
+    """An FMU call failed during the co-simulation; the message names the component and time.
+
+    ``component`` is the component's name, ``time`` the step's start time [s] (None: during
+    initialisation), ``messages`` the last messages the FMU logged, as (status, text).
+    """
+
+    def __init__(self, message, component=None, time=None, messages=()):
+        super().__init__(message)
+        self.component, self.time, self.messages = component, time, list(messages)
 
 
 def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAUSS_SEIDEL,
-             start_time=0.0, progress=None, initial_exchange=True, output_interval=None):
+             start_time=0.0, progress=None, initial_exchange=True, output_interval=None, on_message=None):
     """Co-simulate ``system`` with a fixed communication step; return the recorded results.
 
     ``stop_time``, ``start_time`` [s]; ``step_size`` h [s], the last step shortened to end at
@@ -39,7 +47,7 @@ def simulate(system, stop_time=10.0, step_size=1e-3, parameters=None, master=GAU
     with Simulation(system) as simulation:
         return simulation.run(stop_time=stop_time, step_size=step_size, parameters=parameters, master=master,
                               start_time=start_time, progress=progress, initial_exchange=initial_exchange,
-                              output_interval=output_interval)
+                              output_interval=output_interval, on_message=on_message)
 
 
 class Simulation:
@@ -81,8 +89,22 @@ class Simulation:
         shutil.rmtree(self._workdir, ignore_errors=True)
 
     def run(self, stop_time=10.0, step_size=1e-3, parameters=None, master=GAUSS_SEIDEL, start_time=0.0,
-            progress=None, initial_exchange=True, output_interval=None):
+            progress=None, initial_exchange=True, output_interval=None, on_message=None):
         """One co-simulation; the arguments are those of :func:`simulate`."""
+        try:
+            return self._run(stop_time, step_size, parameters, master, start_time, progress, initial_exchange,
+                             output_interval)
+        finally:
+            if on_message is not None:
+                seen = set()
+                for component in self.order:
+                    for status, text in component.messages:
+                        if status != "OK" and (component.name, status, text) not in seen:
+                            seen.add((component.name, status, text))
+                            on_message(component.name, status, text)
+
+    def _run(self, stop_time, step_size, parameters, master, start_time, progress, initial_exchange,
+             output_interval):
         check_run(start_time, stop_time, step_size, master)
         if parameters:
             check_parameters(parameters, self.descriptions)
@@ -246,8 +268,10 @@ class Simulation:
         current, t = self._where, self._t
         where = f"component '{current.name}'" if current is not None else "an FMU"
         where += " during initialisation" if t is None else f" at t = {t:.6g} s"
-        messages = "; ".join(f"[{status}] {text}" for status, text in current.messages[-5:]) if current else ""
-        return CosimError(f"{where}: {str(exc).rstrip('.')}" + (f"; the FMU logged: {messages}" if messages else ""))
+        last = current.messages[-5:] if current else []
+        messages = "; ".join(f"[{status}] {text}" for status, text in last)
+        return CosimError(f"{where}: {str(exc).rstrip('.')}" + (f"; the FMU logged: {messages}" if messages else ""),
+                          current.name if current else None, t, last)
 
 
 def _record_every(output_interval, step_size):

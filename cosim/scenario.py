@@ -4,7 +4,7 @@ Everything is checked against the FMUs' model descriptions before any FMU is ins
 error names the file, the line, the key and what is valid.  The format: docs/scenarios.md.
 """
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 try:
@@ -16,7 +16,7 @@ from cosim.system import (GAUSS_SEIDEL, System, SystemDescriptionError, check_pa
                           merge_parameters)
 
 KEYS = ("name", "description", "stop_time", "step_size", "start_time", "master", "order", "record",
-        "connections", "components", "parameters")
+        "connections", "unconnected", "components", "parameters")
 
 
 class ScenarioError(Exception):
@@ -43,6 +43,14 @@ class Scenario:
     master: str
     start_time: float = 0.0
     description: str = ""
+    #: {(component, variable): where its value was set}: "file, line N (key)", or "override"
+    origins: dict = field(default_factory=dict)
+    #: inputs neither connected nor listed under ``unconnected``: they stay at their start values
+    open_inputs: list = field(default_factory=list)
+
+    def origin(self, component, variable):
+        """Where the scenario set ``component.variable`` (see ``origins``), or None: the FMU's start value."""
+        return self.origins.get((component, variable))
 
 
 def scenario_names(scenario_dirs):
@@ -186,6 +194,9 @@ def load_scenario(name_or_path, fmu_dir=None, overrides=None, components=None, s
     for key, value in (("order", order), ("record", record)):
         if value is not None and not (isinstance(value, list) and all(isinstance(x, str) for x in value)):
             fail(f"{key} must be a list of strings", key)
+    unconnected = data.get("unconnected", [])
+    if not (isinstance(unconnected, list) and all(isinstance(x, str) for x in unconnected)):
+        fail("unconnected must be a list of inputs (\"plant.tau_ext\" for the whole vector)", "unconnected")
     system = System(components=resolved, connections=[tuple(c) for c in connections],
                     parameters=merge_parameters(parameters), order=order, record=record)
     try:
@@ -198,5 +209,21 @@ def load_scenario(name_or_path, fmu_dir=None, overrides=None, components=None, s
         name = exc.key.split(".", 1)[1] if exc.key else ""
         raise ScenarioError(f"{path}: parameter override {name}: {exc}", f"overrides.{name}", str(exc)) from None
     system.parameters = merge_parameters(parameters, overrides)
+    open_inputs = _open_inputs(system, descriptions, unconnected, fail)
+    origins = {(c, n): _where(path, text, data, f"parameters.{c}.{n}") for c, values in parameters.items()
+               for n in values}
+    origins.update({(c, n): "override" for c, values in (overrides or {}).items() for n in values})
     return Scenario(name=data.get("name", path.stem), path=path, system=system, stop_time=float(stop),
-                    step_size=float(step), master=algorithm, start_time=float(start), description=data.get("description", ""))
+                    step_size=float(step), master=algorithm, start_time=float(start),
+                    description=data.get("description", ""), origins=origins, open_inputs=open_inputs)
+
+
+def _open_inputs(system, descriptions, unconnected, fail):
+    """The inputs neither connected nor meant to be left alone (``unconnected``, checked to name inputs)."""
+    inputs = [f"{c}.{v.name}" for c, d in descriptions.items() for v in d.variables.values() if v.causality == "input"]
+    for index, name in enumerate(unconnected):
+        if not any(i == name or i.startswith(name + "[") for i in inputs):
+            fail(f"unconnected: {name!r} is not an input (or a vector of inputs) of a component", f"unconnected[{index}]")
+    connected = {target for _, target in system.connections}
+    return [i for i in inputs if i not in connected
+            and not any(i == name or i.startswith(name + "[") for name in unconnected)]

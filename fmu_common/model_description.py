@@ -9,6 +9,8 @@ from xml.etree.ElementTree import Element, SubElement
 
 from fmu_common.units import REAL_TYPES, UNITS
 
+#: the Tool of the variables' annotations: the valid range with open or closed ends, the recommended one
+ANNOTATION_TOOL = "ansftsmc-fmu"
 GUID_NAMESPACE = uuid.UUID("6d1c3a52-5d7e-4f2b-9a63-2f1f0c3b7e11")
 
 
@@ -137,6 +139,11 @@ def _scalar_variable(model_variables, variable):
         SubElement(scalar, "Integer", type_attributes)
     else:
         SubElement(scalar, "Boolean", {"start": "true" if variable.start else "false"})
+    ranges = {kind: str(interval) for kind, interval in (("valid", variable.valid),
+                                                         ("recommended", variable.recommended)) if interval is not None}
+    if ranges and variable.enumeration is None:
+        # FMI min/max cannot say an open end or a recommended range: a vendor annotation does
+        SubElement(SubElement(SubElement(scalar, "Annotations"), "Tool", {"name": ANNOTATION_TOOL}), "Range", ranges)
 
 
 def _model_structure(root, slave):

@@ -397,6 +397,9 @@ BAD = {
                            ['<child> in <joint name="j2">: child link \'l7\' is not defined'], '<child link="l7"'),
     "negative mass": ('<mass value="0.5"/>', '<mass value="-0.5"/>',
                       ['<mass> in <link name="l2">: negative mass -0.5 kg'], '<mass value="-0.5"'),
+    "negative mass on the base link": ('<link name="base"/>', '<link name="base"><inertial><mass value="-2"/>'
+                                       '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>',
+                                       ['<mass> in <link name="base">: negative mass -2.0 kg'], '<mass value="-2"'),
     "inertia not positive semi-definite": (L2_INERTIA, L2_INERTIA.replace('ixx="0.002"', 'ixx="-0.002"'),
                                            ['<inertia> in <link name="l2">: physically impossible inertia',
                                             "not positive semi-definite"],

@@ -1,5 +1,6 @@
 """FMUs for any robot from its URDF (issue 12): the general path against the dedicated two-link one, the
 controllers' torque against numpy + pinocchio, the trajectory against finite differences, build errors."""
+import csv
 import ctypes
 import re
 import subprocess
@@ -385,6 +386,9 @@ def test_cli_builds_a_robot_and_runs_and_compares_the_ur5_scenario(robot_dir, tm
     table = (tmp_path / "cmp" / "metrics.csv").read_text().splitlines()
     from ansftsmc.compare import CASES
     assert len(table) == 1 + len(CASES) * 6      # every case of every controller, six joints
+    # the baselines with the paper's bounds diverge on the UR5 within milliseconds: said as such
+    failed = [row for row in csv.DictReader(table) if row["failed"]]
+    assert failed and all("the closed loop diverged in the step from t = " in row["failed"] for row in failed)
 
 
 def test_nominal_model_from_a_second_urdf(robot_dir, tmp_path):

@@ -58,9 +58,12 @@ class RobotArm(FmuSlave):
         friction = friction_torque(self.model, dq)
         try:
             return forward_dynamics(self.model, q, dq, [a + b for a, b in zip(tau, friction)])
-        except (ValueError, OverflowError) as exc:   # a singular M(q) or a diverging state
-            self.fail(f"at t = {self.time!r}: {exc}; the torques or the step size are too large for this model,"
-                      " or the robot has a joint that moves no mass")
+        except OverflowError:   # a state or torque too large to compute with: the loop diverged
+            self.fail(f"the closed loop diverged in the step from t = {self.time!r}: the arm's state or torque is"
+                      f" too large to compute with (at its start q = {self.vector('q')}, dq = {self.vector('dq')},"
+                      f" tau = {tau}); the controller's torques are too large for this arm, or the step size")
+        except ValueError as exc:   # a singular M(q): a joint that moves nothing
+            self.fail(f"at t = {self.time!r}: {exc}")
 
     def _applied_torque(self):
         return [a + b for a, b in zip(self.vector("tau"), self.vector("tau_ext"))]

@@ -656,6 +656,8 @@ def _aba_articulated(model, motion, bias_acc, art, art_bias, tau):
         U5 = B02 * s0 + B12 * s1 + B22 * s2 + C02 * s3 + C12 * s4 + C22 * s5
         D = s0 * U0 + s1 * U1 + s2 * U2 + s3 * U3 + s4 * U4 + s5 * U5 + arm[i]
         if not D > 0.0:
+            if D != D or D == math.inf:   # from a state or torque too large to compute with
+                raise OverflowError(f"forward_dynamics: joint {model.joint_names[i]!r}: articulated inertia {D!r}")
             raise ValueError(f"forward_dynamics: joint {model.joint_names[i]!r} has articulated inertia {D!r}:"
                              " it moves no mass or inertia and has no armature, so M(q) is singular")
         p0, p1, p2, p3, p4, p5 = art_bias[i]

@@ -332,7 +332,8 @@ def _add_inertias(reader, links, order, body_of, pose_in_body, moving):
     """Each link's inertia into the moving body it is fixed to (links fixed to the base do not move)."""
     for link_name in order:
         index = body_of[link_name]
-        if index < 0:
+        if index < 0:   # fixed to the base: moves nothing, but a negative mass is an error all the same
+            _inertial(reader, links[link_name])
             continue
         body = moving[index]["body"]
         body["links"].append(link_name)

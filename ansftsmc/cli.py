@@ -1,5 +1,6 @@
 """The ``ansftsmc`` command line (also ``python -m ansftsmc``)."""
 import argparse
+import re
 import signal
 import sys
 from pathlib import Path
@@ -83,6 +84,55 @@ def parse_settings(items):
     return settings
 
 
+def _controller(text):
+    """``--controller``: a controller of the registry, in any case (``nsftsmc`` is NSFTSMC)."""
+    from ansftsmc.models import CONTROLLERS
+    for name in CONTROLLERS:
+        if name.lower() == text.strip().lower():
+            return name
+    raise argparse.ArgumentTypeError(f"unknown controller {text!r}; the controllers are {', '.join(CONTROLLERS)}")
+
+
+def _origin(scenario, settings, component, name):
+    """Where ``component.name`` got its value: the --set, the scenario file's line, or the FMU's default."""
+    where = scenario.origin(component, name)
+    if where == "override":
+        return "set by " + next((f"--set {item}" for item in settings if item.partition("=")[0].strip()
+                                 == f"{component}.{name}"), "the command line")
+    return f"set in {where.split(' (')[0]}" if where else "the FMU's default"
+
+
+PARAMETER_MESSAGE = re.compile(r"^parameter (\S+) = ")
+
+
+def _explained(exc, scenario, settings):
+    """A CosimError of parameters, in the user's terms: each parameter, where it was set, its range;
+    then the FMI detail."""
+    problems = []
+    for status, text in exc.messages:
+        match = PARAMETER_MESSAGE.match(text)
+        if status == "Error" and match and exc.component:
+            where = _origin(scenario, settings, exc.component, match.group(1))
+            problems.append(f"{exc.component}.{text[len('parameter '):].replace(' is ', f' ({where}) is ', 1)}")
+    if not problems:
+        return exc
+    detail = str(exc).split(": ", 1)[1].split("; the FMU logged:")[0]
+    return UserError(f"{'; '.join(problems)} [{detail}]")
+
+
+def _show_messages(scenario, settings, log_file):
+    """``on_message`` for a run: an FMU's warnings and errors on the console (stderr) and in ``log_file``."""
+    def show(component, status, text):
+        match = PARAMETER_MESSAGE.match(text)
+        where = f" ({_origin(scenario, settings, component, match.group(1))})" if match else ""
+        line = f"{status.lower()}: {component}: {text}{where}"
+        if status == "Warning":   # errors: the run's error message says them
+            print(line, file=sys.stderr)
+        with open(log_file, "a", encoding="utf-8") as log:
+            log.write(line + "\n")
+    return show
+
+
 class _Progress:
     """A tqdm progress bar with rate and ETA on a terminal; nothing when quiet or not a terminal."""
 
@@ -113,7 +163,12 @@ def _scenario(args, overrides=None, **options):
     from cosim.scenario import ScenarioError
     components = {"controller": f"{args.controller}.fmu"} if getattr(args, "controller", None) else None
     try:
-        return load(args.scenario, fmu_dir=args.build_dir, overrides=overrides, components=components, **options)
+        scenario = load(args.scenario, fmu_dir=args.build_dir, overrides=overrides, components=components, **options)
+        if scenario.open_inputs:
+            print(f"warning: {scenario.path}: {len(scenario.open_inputs)} input(s) connected to nothing stay at"
+                  f" their start values: {', '.join(scenario.open_inputs)}; connect them, or list them under"
+                  " unconnected = [...] if that is meant", file=sys.stderr)
+        return scenario
     except ScenarioError as exc:
         if exc.key and exc.key.startswith("overrides."):      # from --set
             raise UserError(f"--set {exc.key.split('.', 1)[1]}: {exc.reason}") from None
@@ -139,6 +194,25 @@ def command_build(args):
     return 0
 
 
+def _models_of(args):
+    """The project's two-link models the command's scenario names (bare ``ANSFTSMC.fmu``, ...): all of
+    them for ``compare`` of the paper loop; none for a robot's; all when the scenario cannot be read
+    (loading it then says why)."""
+    from ansftsmc.models import BY_NAME
+    from ansftsmc.paper import SCENARIO_DIR
+    from cosim.scenario import ScenarioError, scenario_path, tomllib
+    try:
+        files = dict(tomllib.loads(scenario_path(args.scenario, (SCENARIO_DIR,)).read_text())["components"])
+    except (ScenarioError, OSError, KeyError, TypeError, ValueError):
+        return list(BY_NAME)
+    if getattr(args, "controller", None):
+        files["controller"] = f"{args.controller}.fmu"
+    named = [Path(f).stem for f in files.values() if isinstance(f, str) and Path(f).parent == Path(".")]
+    if args.command == "compare" and any(name in BY_NAME for name in named):
+        return list(BY_NAME)
+    return [name for name in BY_NAME if name in named]
+
+
 def _build_for(args, log):
     """Build the two-link FMUs, and a shipped robot's when the scenario is named after it (``run ur5``).
     They run here, in this Python: where this machine cannot make self-contained FMUs (no shared
@@ -150,15 +224,24 @@ def _build_for(args, log):
     if self_contained and runtime.available() is not None:
         log(f"note: building lean FMUs ({runtime.available()}); they run in this Python as well")
         self_contained = False
-    build_all(args.build_dir, log=log, self_contained=self_contained)
+    models = _models_of(args)
+    if models:
+        build_all(args.build_dir, models=models, log=log, self_contained=self_contained)
     urdf = shipped_urdf(args.scenario)
     if urdf is not None:
         build_robot(urdf, args.build_dir, name=args.scenario.upper(), log=log, self_contained=self_contained)
 
 
+def _folder_name(name):
+    """A scenario's name as a folder name: no spaces or path separators (``heavy arm`` -> ``heavy_arm``)."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name.strip()).strip("_") or "scenario"
+
+
 def command_run(args):
+    import numpy as np
+
     from ansftsmc.metrics import is_tracking_loop, loop_metrics
-    from cosim.master import simulate
+    from cosim.master import CosimError, simulate
     from cosim.results import write_csv
 
     log = (lambda *_: None) if args.quiet else print
@@ -166,13 +249,17 @@ def command_run(args):
     scenario = _scenario(args, parse_settings(args.set), stop_time=args.stop_time, step_size=args.step_size,
                          master=args.master)
     progress = _Progress(args.quiet, "step")
+    out = Path(args.out or Path("out") / _folder_name(scenario.name))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "run.log").write_text("")
     try:
         result = simulate(scenario.system, stop_time=scenario.stop_time, step_size=scenario.step_size,
-                          master=scenario.master, start_time=scenario.start_time, progress=progress)
+                          master=scenario.master, start_time=scenario.start_time, progress=progress,
+                          on_message=_show_messages(scenario, args.set or [], out / "run.log"))
+    except CosimError as exc:
+        raise _explained(exc, scenario, args.set or []) from None
     finally:
         progress.close()
-    out = Path(args.out or Path("out") / scenario.name)
-    out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "results.csv", result)
     log(f"wrote {out / 'results.csv'} ({len(result)} rows)")
     tracking = is_tracking_loop(result)
@@ -189,11 +276,16 @@ def command_run(args):
             paths = recorded_figures(result, out)
         for path in paths:
             log(f"wrote {path}")
-    if not args.quiet and tracking:
+    if tracking:   # the metrics even with -q: they are the run's result
+        metrics = loop_metrics(result)
         print(f"{'joint':>5} {'max|e|(t>=5)':>13} {'t_conv(0.01) s':>15} {'max|tau|':>10} {'TV(tau)':>10}")
-        for i, m in enumerate(loop_metrics(result), start=1):
-            print(f"{i:>5} {m['max|e|(t>=5)']:>13.3e} {m['t_conv(0.01)']:>15.3f} {m['max|tau|']:>10.2f}"
-                  f" {m['TV(tau)']:>10.1f}")
+        for i, m in enumerate(metrics, start=1):
+            late = "n/a" if np.isnan(m["max|e|(t>=5)"]) else f"{m['max|e|(t>=5)']:.3e}"
+            print(f"{i:>5} {late:>13} {m['t_conv(0.01)']:>15.3f} {m['max|tau|']:>10.2f} {m['TV(tau)']:>10.1f}")
+        if result["time"][-1] < 5.0:
+            print("max|e|(t>=5): n/a, the run ends before t = 5 s")
+        if any(np.isinf(m["t_conv(0.01)"]) for m in metrics):
+            print("t_conv(0.01): inf where |e| is not below 0.01 rad at the end of the run")
     return 0
 
 
@@ -387,17 +479,42 @@ def command_validate(args):
     return 1 if failed else 0
 
 
+def _ranges(fmu):
+    """{variable: (valid, recommended)} from the FMU's vendor annotations (the project's FMUs have them)."""
+    import zipfile
+    from xml.etree import ElementTree
+
+    from fmu_common.model_description import ANNOTATION_TOOL
+    with zipfile.ZipFile(fmu) as archive:
+        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+    ranges = {}
+    for variable in root.iter("ScalarVariable"):
+        found = variable.find(f"Annotations/Tool[@name='{ANNOTATION_TOOL}']/Range")
+        if found is not None:
+            ranges[variable.get("name")] = (found.get("valid", ""), found.get("recommended", ""))
+    return ranges
+
+
 def command_info(args):
     from cosim.system import model_description
     if not Path(args.fmu).is_file():
         raise UserError(f"{args.fmu}: no such file")
     md = model_description(args.fmu)
+    ranges = _ranges(args.fmu)
     print(f"{md.modelName} (FMI {md.fmiVersion}, guid {md.guid})\n{md.description or ''}\n")
-    print(f"{'name':<18} {'causality':<10} {'type':<11} {'start':>10} {'unit':<7} description")
+    width = max(10, *(len(str(v.start)) for v in md.modelVariables if v.start is not None))
+    print(f"{'name':<18} {'causality':<10} {'type':<11} {'start':>{width}} {'unit':<7} {'range':<14} {'recommended':<12}"
+          " description")
     for v in md.modelVariables:
         start = "" if v.start is None else str(v.start)
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None and hasattr(v.declaredType, "unit") else "") or ""
-        print(f"{v.name:<18} {v.causality:<10} {v.type:<11} {start:>10} {unit:<7} {v.description or ''}")
+        valid, recommended = ranges.get(v.name, ("", ""))
+        if not valid and (v.min is not None or v.max is not None) and v.type in ("Real", "Integer"):
+            valid = f"[{v.min if v.min is not None else '-inf'}, {v.max if v.max is not None else 'inf'}]"
+        if v.type == "Enumeration":
+            valid = "|".join(item.name for item in v.declaredType.items)
+        print(f"{v.name:<18} {v.causality:<10} {v.type:<11} {start:>{width}} {unit:<7} {valid:<14} {recommended:<12}"
+              f" {v.description or ''}")
     return 0
 
 
@@ -428,7 +545,7 @@ def make_parser():
     p = add("run", "Co-simulate a scenario; write results.csv, figures and a metrics summary.", command_run)
     p.add_argument("scenario", nargs="?", default="paper",
                    help="a scenario file (.toml) or a shipped scenario name (default: paper)")
-    p.add_argument("--controller", choices=list(CONTROLLERS),
+    p.add_argument("--controller", type=_controller, metavar="|".join(CONTROLLERS),
                    help="swap the FMU of the component 'controller'")
     p.add_argument("--set", action="append", metavar="COMPONENT.VARIABLE=VALUE",
                    help="set a parameter, e.g. controller.switching=tanh (repeatable)")
@@ -442,7 +559,7 @@ def make_parser():
             command_export_ssp)
     p.add_argument("scenario", nargs="?", default="paper", help="scenario file or name (default: paper)")
     p.add_argument("-o", "--output", required=True, help="the .ssp file to write")
-    p.add_argument("--controller", choices=list(CONTROLLERS),
+    p.add_argument("--controller", type=_controller, metavar="|".join(CONTROLLERS),
                    help="swap the FMU of the component 'controller'")
     p.add_argument("--set", action="append", metavar="COMPONENT.VARIABLE=VALUE", help="set a parameter (repeatable)")
     p.add_argument("--libcosim-threads", type=int, default=0, metavar="N",
@@ -465,7 +582,7 @@ def make_parser():
     p.add_argument("--seed", type=int, default=0, help="seed of the draws (default: 0)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (0: serial, no dask; default: 2)")
     p.add_argument("--scheduler", help="address of an existing dask scheduler, e.g. tcp://host:8786")
-    p.add_argument("--controller", choices=list(CONTROLLERS), help="swap the controller FMU")
+    p.add_argument("--controller", type=_controller, metavar="|".join(CONTROLLERS), help="swap the controller FMU")
     p.add_argument("--stop-time", type=float, help="stop time of each run in s (default: the scenario's)")
     p.add_argument("--step-size", type=float, help="communication step in s (default: the scenario's)")
     p.add_argument("--out", default=str(Path("out") / "sweep"), help="output folder (default: out/sweep)")
@@ -512,6 +629,9 @@ def main(argv=None):
     args = make_parser().parse_args(argv)
     try:
         return args.function(args)
+    except BrokenPipeError:   # the output piped into a program that stopped reading (head)
+        sys.stderr.close()
+        return 0
     except (UserError, BuildError, CosimError, SystemDescriptionError, ScenarioError) as exc:
         if args.debug:
             raise

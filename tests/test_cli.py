@@ -32,7 +32,8 @@ def test_run_with_settings_matches_the_api(fmu_dir, tmp_path):
     from cosim import simulate
     done = cli("run", "--set", "controller.switching=tanh", "--set", "plant.m2=1.8", "--stop-time", "0.5",
                "--no-plots", "--build-dir", str(fmu_dir), "--out", "o", "-q", cwd=tmp_path)
-    assert done.returncode == 0 and done.stdout == "", done.stderr
+    assert done.returncode == 0 and done.stdout.splitlines()[0].split()[:2] == ["joint", "max|e|(t>=5)"], done.stderr
+    assert "wrote" not in done.stdout and done.stderr == ""        # -q: the metrics only
     expected = simulate(paper_system(fmu_dir, parameters={"controller": {"switching": "tanh"}, "plant": {"m2": 1.8}}),
                         stop_time=0.5)
     got = read_csv(tmp_path / "o" / "results.csv")
@@ -43,7 +44,7 @@ def test_bad_parameter_is_a_one_line_error(fmu_dir, tmp_path):
     done = cli("run", "--set", "controller.a=0.9", "--no-plots", "--build-dir", str(fmu_dir), cwd=tmp_path)
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
-    assert "parameter a = 0.9 is out of range; it must lie in (1.0, inf)" in done.stderr
+    assert "controller.a = 0.9 (set by --set controller.a=0.9) is out of range; it must lie in (1.0, inf)" in done.stderr
 
 
 def test_unknown_variable_is_reported_before_running(fmu_dir, tmp_path):
@@ -71,7 +72,10 @@ def test_info_lists_variables_with_units(fmu_dir, tmp_path):
     tau = next(line for line in lines if line.startswith("tau[1] "))
     assert tau.split()[1:3] == ["output", "Real"] and "N.m" in tau
     k1 = next(line for line in lines if line.startswith("k1 "))
-    assert k1.split()[1:5] == ["parameter", "Real", "2.5", "1/s"]
+    assert k1.split()[1:7] == ["parameter", "Real", "2.5", "1/s", "(0.0,", "inf)"]    # valid range: open at 0
+    assert "[0.5, 5.0]" in k1                                                         # recommended range
+    switching = next(line for line in lines if line.startswith("switching "))
+    assert "sign|tanh" in switching
     assert cli("info", "missing.fmu", cwd=tmp_path).returncode == 2
 
 
@@ -94,3 +98,86 @@ def test_run_falls_back_to_lean_fmus_where_a_runtime_cannot_be_made(tmp_path, mo
     from fmpy import read_model_description
     assert read_model_description(str(tmp_path / "fmus" / "ANSFTSMC.fmu")).coSimulation.needsExecutionTool
     assert cli.main(["build", "--build-dir", str(tmp_path / "other"), "-q"]) == 2
+
+
+# ---- a user's mistakes, answered in their terms ---------------------------------------------------
+
+def scenario_file(tmp_path, extra="", name="mine"):
+    from ansftsmc.paper import SCENARIO_DIR
+    text = (SCENARIO_DIR / "paper.toml").read_text().replace('name = "paper"', f'name = "{name}"')
+    (tmp_path / "mine.toml").write_text(text + extra)
+    return tmp_path / "mine.toml"
+
+
+def test_a_typo_gets_did_you_mean(fmu_dir, tmp_path):
+    done = cli("run", "--set", "controller.lamda1=5", "--no-plots", "--build-dir", str(fmu_dir), cwd=tmp_path)
+    assert done.returncode == 2
+    assert done.stderr.strip().endswith("has no variable 'lamda1'; did you mean lambda1, lambda2?")
+
+
+def test_a_value_out_of_range_names_the_parameter_where_it_was_set_and_the_range(fmu_dir, tmp_path):
+    done = cli("run", "--set", "controller.k1=-3", "--no-plots", "--build-dir", str(fmu_dir), cwd=tmp_path)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert done.stderr == ("ansftsmc run: error: controller.k1 = -3.0 (set by --set controller.k1=-3) is out of"
+                           " range; it must lie in (0.0, inf) [fmi2ExitInitializationMode failed with status 3"
+                           " (error)]\n")
+    path = scenario_file(tmp_path)
+    text = path.read_text().replace("[parameters.controller]\n", "[parameters.controller]\nk1 = 0.0\n")
+    path.write_text(text)
+    line = text.splitlines().index("k1 = 0.0") + 1
+    done = cli("run", str(path), "--no-plots", "--build-dir", str(fmu_dir), cwd=tmp_path)
+    assert done.returncode == 2
+    assert f"controller.k1 = 0.0 (set in {path}, line {line}) is out of range; it must lie in (0.0, inf)" in done.stderr
+
+
+def test_controller_names_in_any_case(fmu_dir, tmp_path):
+    done = cli("run", "--controller", "nsftsmc", "--stop-time", "0.05", "--no-plots", "--build-dir", str(fmu_dir),
+               "--out", "o", "-q", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "controller.b_hat[1]" not in read_csv(tmp_path / "o" / "results.csv").dtype.names   # not ANSFTSMC
+    done = cli("run", "--controller", "pid", "--no-plots", "--build-dir", str(fmu_dir), cwd=tmp_path)
+    assert done.returncode == 2 and "unknown controller 'pid'; the controllers are ANSFTSMC, NSTSMC" in done.stderr
+
+
+def test_fmu_warnings_are_shown_once_and_logged(fmu_dir, tmp_path):
+    done = cli("run", "--set", "controller.lambda1=50", "--stop-time", "0.05", "--no-plots", "--build-dir",
+               str(fmu_dir), "--out", "o", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    line = ("warning: controller: parameter lambda1 = 50.0 is outside the recommended range [0.5, 5.0];"
+            " running anyway (set by --set controller.lambda1=50)")
+    assert done.stderr.splitlines() == [line]
+    assert (tmp_path / "o" / "run.log").read_text().splitlines() == [line]
+
+
+def test_inputs_connected_to_nothing_are_named_unless_meant(fmu_dir, tmp_path):
+    path = scenario_file(tmp_path)
+    text = path.read_text()
+    path.write_text(text.replace('    ["plant.q[2]", "controller.q[2]"],\n', ""))
+    done = cli("run", str(path), "--stop-time", "0.05", "--no-plots", "--build-dir", str(fmu_dir), "-q", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.startswith(f"warning: {path}: 1 input(s) connected to nothing stay at their start values:"
+                                  " controller.q[2]; connect them, or list them under unconnected")
+    path.write_text(text)
+    done = cli("run", str(path), "--stop-time", "0.05", "--no-plots", "--build-dir", str(fmu_dir), "-q", cwd=tmp_path)
+    assert done.returncode == 0 and done.stderr == "", done.stderr          # tau_ext: meant (unconnected = [...])
+    path.write_text(text.replace('unconnected = ["plant.tau_ext"]', 'unconnected = ["plant.tau_x"]'))
+    done = cli("run", str(path), "--no-plots", "--build-dir", str(fmu_dir), cwd=tmp_path)
+    assert done.returncode == 2 and "unconnected: 'plant.tau_x' is not an input" in done.stderr
+
+
+def test_short_runs_say_why_a_metric_is_missing_and_names_become_folder_names(fmu_dir, tmp_path):
+    path = scenario_file(tmp_path, name="heavy arm")
+    done = cli("run", str(path), "--stop-time", "0.5", "--no-plots", "--build-dir", str(fmu_dir), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    rows = [line.split() for line in done.stdout.splitlines() if line.split()[:1] in (["1"], ["2"])]
+    assert [row[1] for row in rows] == ["n/a", "n/a"]
+    assert "max|e|(t>=5): n/a, the run ends before t = 5 s" in done.stdout
+    assert (tmp_path / "out" / "heavy_arm" / "results.csv").is_file()
+
+
+def test_a_scenario_builds_only_the_fmus_it_names(tmp_path):
+    (tmp_path / "arm.toml").write_text('name = "open arm"\nstop_time = 0.1\nunconnected = ["arm.tau", "arm.tau_ext"]\n'
+                                       '[components]\narm = "TwoLinkArm.fmu"\n')
+    done = cli("run", "arm.toml", "--no-plots", "--build-dir", "b", "--lean", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in (tmp_path / "b").glob("*.fmu")) == ["TwoLinkArm.fmu"]

@@ -72,6 +72,12 @@ def write_metrics(rows, out_dir):
         writer.writeheader()
         for row in rows:
             writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+    md_path.write_text(metrics_markdown(rows))
+    return csv_path, md_path
+
+
+def metrics_markdown(rows):
+    """The rows as the markdown table of ``metrics.md`` (and of docs/comparisons.md)."""
     lines = ["| controller | joint | " + " | ".join(m.replace("|", "\\|") for m in METRICS) + " |",
              "|---|---|" + "---|" * len(METRICS)]
     for row in rows:
@@ -79,8 +85,7 @@ def write_metrics(rows, out_dir):
                      + " | ".join(f"{row[m]:.3g}" for m in METRICS) + " |")
     failures = {row["controller"]: row["failed"] for row in rows if row.get("failed")}
     lines += [""] + [f"* {label}: failed: {why}" for label, why in failures.items()] if failures else []
-    md_path.write_text("\n".join(lines) + "\n")
-    return csv_path, md_path
+    return "\n".join(lines) + "\n"
 
 
 def metric(rows, controller, joint, name):

@@ -336,6 +336,27 @@ def _study_spec(scenario, vary, grid, args):
             "evaluation": "ansftsmc.study.tracking_evaluation"}
 
 
+def _security(args):
+    """dask's TLS security from --tls-ca-file, --tls-cert, --tls-key (all three, with a tls:// scheduler), or None."""
+    files = {"--tls-ca-file": args.tls_ca_file, "--tls-cert": args.tls_cert, "--tls-key": args.tls_key}
+    if not any(files.values()):
+        if args.scheduler and args.scheduler.startswith("tls://"):
+            raise UserError(f"--scheduler {args.scheduler} is a TLS scheduler: give --tls-ca-file, --tls-cert and"
+                            " --tls-key (the certificates its workers and clients use)")
+        return None
+    missing = [flag for flag, value in files.items() if not value]
+    if missing:
+        raise UserError(f"TLS needs --tls-ca-file, --tls-cert and --tls-key together; missing {', '.join(missing)}")
+    for flag, value in files.items():
+        if not Path(value).is_file():
+            raise UserError(f"{flag} {value}: no such file")
+    if not (args.scheduler or "").startswith("tls://"):
+        raise UserError("--tls-ca-file, --tls-cert, --tls-key go with a TLS scheduler: --scheduler tls://host:port")
+    from distributed.security import Security
+    return Security(tls_ca_file=args.tls_ca_file, tls_client_cert=args.tls_cert, tls_client_key=args.tls_key,
+                    require_encryption=True)
+
+
 def command_sweep(args):
     from ansftsmc.study import tracking_evaluation, write_study
     from cosim.cluster import ShippingError
@@ -372,7 +393,7 @@ def command_sweep(args):
         rows, series = run_study(scenario.system, runs, tracking_evaluation, out, _study_spec(scenario, vary, grid, args),
                                  resume=args.resume, stop_time=scenario.stop_time, step_size=scenario.step_size,
                                  start_time=scenario.start_time, master=scenario.master, workers=args.workers,
-                                 scheduler=args.scheduler, progress=progress, log=log)
+                                 scheduler=args.scheduler, progress=progress, log=log, security=_security(args))
     except ShippingError as exc:
         raise UserError(str(exc)) from None
     except JournalError as exc:
@@ -581,7 +602,12 @@ def make_parser():
     p.add_argument("--samples", type=int, default=100, help="random draws per grid point (default: 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the draws (default: 0)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (0: serial, no dask; default: 2)")
-    p.add_argument("--scheduler", help="address of an existing dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--scheduler", help="address of an existing dask scheduler, e.g. tcp://10.0.0.5:8786, or"
+                   " tls://host:8786 with the three --tls-* files")
+    p.add_argument("--tls-ca-file", metavar="PEM", help="TLS: the certificate authority the scheduler's and"
+                   " workers' certificates are signed by")
+    p.add_argument("--tls-cert", metavar="PEM", help="TLS: this client's certificate")
+    p.add_argument("--tls-key", metavar="PEM", help="TLS: this client's private key")
     p.add_argument("--controller", type=_controller, metavar="|".join(CONTROLLERS), help="swap the controller FMU")
     p.add_argument("--stop-time", type=float, help="stop time of each run in s (default: the scenario's)")
     p.add_argument("--step-size", type=float, help="communication step in s (default: the scenario's)")

@@ -144,7 +144,7 @@ def run_task(system, index, values, evaluate, settings):
 
 
 def sweep(system, runs, evaluate, stop_time=10.0, step_size=1e-3, start_time=0.0, master=GAUSS_SEIDEL, workers=2,
-          scheduler=None, progress=None, client=None, journal=None, retries=2):
+          scheduler=None, progress=None, client=None, journal=None, retries=2, security=None):
     """Run ``runs`` (from :func:`study_runs`) of ``system``; return ``(rows, series)`` in run order.
 
     ``system``: a :class:`cosim.System`, or a :class:`cosim.cluster.Shipment` (its FMUs travel as
@@ -154,7 +154,9 @@ def sweep(system, runs, evaluate, stop_time=10.0, step_size=1e-3, start_time=0.0
     (0: serially, in this process, without dask), or ``scheduler`` (``tcp://host:8786``), or
     ``client`` used as it is; ``progress(done, total)``; ``journal``: its runs are not run again,
     and each finished run is appended to it; ``retries``: further attempts of a task that raised
-    on a worker or that the scheduler cancelled.  Every sample comes back as a row (:func:`run_one`).
+    on a worker or that the scheduler cancelled; ``security``: a ``distributed.security.Security`` for
+    the connection to ``scheduler`` (TLS, ``tls://`` addresses).  Every sample comes back as a row
+    (:func:`run_one`).
     """
     check_run(start_time, stop_time, step_size, master)
     settings = {"stop_time": stop_time, "step_size": step_size, "start_time": start_time, "master": master}
@@ -178,7 +180,7 @@ def sweep(system, runs, evaluate, stop_time=10.0, step_size=1e-3, start_time=0.0
     if pending and workers == 0 and scheduler is None and client is None:
         _serially(system, runs, pending, evaluate, settings, finished)
     elif pending:
-        _on_dask(system, runs, pending, evaluate, settings, finished, workers, scheduler, client, retries)
+        _on_dask(system, runs, pending, evaluate, settings, finished, workers, scheduler, client, retries, security)
     return [r for r, _ in results], [s for _, s in results]
 
 
@@ -209,7 +211,7 @@ def local_cluster(workers):
                             silence_logs=logging.ERROR)
 
 
-def _on_dask(system, runs, pending, evaluate, settings, finished, workers, scheduler, client, retries):
+def _on_dask(system, runs, pending, evaluate, settings, finished, workers, scheduler, client, retries, security):
     from concurrent.futures import CancelledError
 
     from dask.distributed import Client, KilledWorker, as_completed
@@ -222,7 +224,7 @@ def _on_dask(system, runs, pending, evaluate, settings, finished, workers, sched
     if own_client:
         if scheduler is None:
             cluster = local_cluster(workers)
-        client = Client(scheduler or cluster)
+        client = Client(scheduler or cluster, security=security if scheduler else None)
     try:
         register(client, shipment)
         study = uuid.uuid4().hex[:8]
@@ -345,7 +347,7 @@ class Interrupted(Exception):
 
 
 def run_study(system, runs, evaluate, out, spec, resume=False, stop_time=10.0, step_size=1e-3, start_time=0.0,
-              master=GAUSS_SEIDEL, workers=2, scheduler=None, progress=None, log=print):
+              master=GAUSS_SEIDEL, workers=2, scheduler=None, progress=None, log=print, security=None):
     """Run a study that survives what happens to long jobs; return ``(rows, series)`` as :func:`sweep`.
 
     The FMUs are shipped by digest; every finished run goes to ``out/journal.jsonl`` with ``spec``
@@ -373,7 +375,8 @@ def run_study(system, runs, evaluate, out, spec, resume=False, stop_time=10.0, s
     try:
         with stop_on_signals():
             return sweep(shipment, runs, evaluate, stop_time=stop_time, step_size=step_size, start_time=start_time,
-                         master=master, workers=workers, scheduler=scheduler, progress=progress, journal=journal)
+                         master=master, workers=workers, scheduler=scheduler, progress=progress, journal=journal,
+                         security=security)
     except (Stopped, KeyboardInterrupt) as exc:
         signum = exc.signum if isinstance(exc, Stopped) else signal.SIGINT
         raise Interrupted(signum, len(journal.finished), len(runs), journal_path) from None

@@ -290,3 +290,64 @@ def test_progress_bar_on_a_terminal_only(cluster):
     assert process.wait(timeout=120) == 0, output
     text = output.decode("utf-8", "replace")
     assert "3/3" in text and "run/s" in text and "100%" in text and "<" in text, text     # count, rate, ETA
+
+
+# ---- a cluster that only takes clients with its certificates (TLS) ---------------------------------
+
+def _certificates(folder):
+    """A certificate authority and one certificate and key it signed (distributed's Security.temporary)."""
+    from distributed.security import Security
+    temporary = Security.temporary()
+    folder.mkdir(parents=True, exist_ok=True)
+    files = {"ca": folder / "ca.pem", "cert": folder / "cert.pem", "key": folder / "key.pem"}
+    files["ca"].write_text(temporary.tls_ca_file)
+    files["cert"].write_text(temporary.tls_client_cert)
+    files["key"].write_text(temporary.tls_client_key)
+    return files
+
+
+def test_a_study_on_a_tls_only_scheduler_and_a_client_without_its_certificates_is_refused(fmu_dir, tmp_path):
+    certificates = _certificates(tmp_path / "certs")
+    tls = ["--tls-ca-file", str(certificates["ca"]), "--tls-cert", str(certificates["cert"]),
+           "--tls-key", str(certificates["key"])]
+    env = _environment()
+    scheduler_file = tmp_path / "scheduler.json"
+    logs = open(tmp_path / "cluster.log", "w")
+    processes = [subprocess.Popen([str(DASK), "scheduler", "--protocol", "tls", "--host", "127.0.0.1", "--port", "0",
+                                   "--no-dashboard", "--scheduler-file", str(scheduler_file), *tls], cwd=tmp_path,
+                                  env=env, stdout=logs, stderr=subprocess.STDOUT)]
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.is_file() or "address" not in scheduler_file.read_text():
+            assert time.monotonic() < deadline, (tmp_path / "cluster.log").read_text()
+            time.sleep(0.1)
+        address = json.loads(scheduler_file.read_text())["address"]
+        assert address.startswith("tls://127.0.0.1:")
+        processes.append(subprocess.Popen([str(DASK), "worker", address, "--nthreads", "1", "--no-dashboard",
+                                           "--local-directory", str(tmp_path / "worker"), *tls], cwd=tmp_path,
+                                          env=env, stdout=logs, stderr=subprocess.STDOUT))
+        shutil.copytree(fmu_dir, tmp_path / "client" / "build" / "fmus")
+        study = ["sweep", "--vary", "plant.m2=uniform(1.2,1.8)", "--samples", "2", "--seed", "1", "--stop-time", "0.2",
+                 "--scheduler", address, "--out", "o", "-q"]
+        done = subprocess.run([sys.executable, "-m", "ansftsmc", *study, *tls], cwd=tmp_path / "client", env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        assert len((tmp_path / "client" / "o" / "samples.csv").read_text().splitlines()) == 3
+        # without the certificates: the command line says what it needs, and dask's own client is refused
+        done = subprocess.run([sys.executable, "-m", "ansftsmc", *study], cwd=tmp_path / "client", env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 2 and "is a TLS scheduler: give --tls-ca-file, --tls-cert and --tls-key" in done.stderr
+        from dask.distributed import Client
+        from distributed.security import Security
+        for security in (None, Security.temporary()):      # no TLS; TLS with another authority's certificate
+            target = address.replace("tls://", "tcp://") if security is None else address
+            with pytest.raises((OSError, TimeoutError)):
+                Client(target, security=security, timeout="5s")
+    finally:
+        for process in reversed(processes):
+            process.send_signal(signal.SIGTERM)
+            try:
+                process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                process.kill()
+        logs.close()

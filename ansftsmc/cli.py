@@ -566,7 +566,7 @@ def make_parser():
     p = add("run", "Co-simulate a scenario; write results.csv, figures and a metrics summary.", command_run)
     p.add_argument("scenario", nargs="?", default="paper",
                    help="a scenario file (.toml) or a shipped scenario name (default: paper)")
-    p.add_argument("--controller", type=_controller, metavar="|".join(CONTROLLERS),
+    p.add_argument("--controller", type=_controller, choices=list(CONTROLLERS), metavar="|".join(CONTROLLERS),
                    help="swap the FMU of the component 'controller'")
     p.add_argument("--set", action="append", metavar="COMPONENT.VARIABLE=VALUE",
                    help="set a parameter, e.g. controller.switching=tanh (repeatable)")
@@ -580,7 +580,7 @@ def make_parser():
             command_export_ssp)
     p.add_argument("scenario", nargs="?", default="paper", help="scenario file or name (default: paper)")
     p.add_argument("-o", "--output", required=True, help="the .ssp file to write")
-    p.add_argument("--controller", type=_controller, metavar="|".join(CONTROLLERS),
+    p.add_argument("--controller", type=_controller, choices=list(CONTROLLERS), metavar="|".join(CONTROLLERS),
                    help="swap the FMU of the component 'controller'")
     p.add_argument("--set", action="append", metavar="COMPONENT.VARIABLE=VALUE", help="set a parameter (repeatable)")
     p.add_argument("--libcosim-threads", type=int, default=0, metavar="N",
@@ -608,7 +608,7 @@ def make_parser():
                    " workers' certificates are signed by")
     p.add_argument("--tls-cert", metavar="PEM", help="TLS: this client's certificate")
     p.add_argument("--tls-key", metavar="PEM", help="TLS: this client's private key")
-    p.add_argument("--controller", type=_controller, metavar="|".join(CONTROLLERS), help="swap the controller FMU")
+    p.add_argument("--controller", type=_controller, choices=list(CONTROLLERS), metavar="|".join(CONTROLLERS), help="swap the controller FMU")
     p.add_argument("--stop-time", type=float, help="stop time of each run in s (default: the scenario's)")
     p.add_argument("--step-size", type=float, help="communication step in s (default: the scenario's)")
     p.add_argument("--out", default=str(Path("out") / "sweep"), help="output folder (default: out/sweep)")

@@ -23,6 +23,8 @@ from ansftsmc.paper import load
 from cosim import simulate
 from no_python import namespaces_available, without_python
 
+pytestmark = pytest.mark.slow   # FMU containers built and run
+
 C_HOSTS = {2: Path(__file__).resolve().parent / "c_host" / "fmi2_csv_host.c",     # fmuCheck's calling sequence
            3: Path(__file__).resolve().parent / "c_host" / "fmi3_cs_host.c"}     # fmusim's
 CASES = {

@@ -16,6 +16,8 @@ from ansftsmc.build import MODELS
 from ansftsmc.cross_check import (STEP_SIZE, STOP_TIME, Experiment, Table, TableError, find_model_folders,
                                   fmucheck_input_problems, read_fmucheck_output, read_table, replay)
 
+pytestmark = pytest.mark.slow   # cross-check trees written and replayed
+
 HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmi2_csv_host.c"
 N_ROWS = int(STOP_TIME / STEP_SIZE) + 1        # 1537
 

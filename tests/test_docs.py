@@ -12,6 +12,8 @@ from ansftsmc.robots import build_robot, shipped_urdf
 from cosim import simulate
 from cosim.scenario import tomllib
 
+pytestmark = pytest.mark.slow   # the documents' tables recomputed (the UR5 built)
+
 DOCUMENTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 # NSFTSMC with delta = 0 switches its torque's sign at every sample: a difference in the last bit of
 # any arithmetic (another CPU, libm or CPython) changes its sequence, so its row is chaotic

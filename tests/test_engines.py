@@ -32,6 +32,8 @@ from ansftsmc.paper import load
 from cosim import simulate
 from cosim.ssp import export_ssp
 
+pytestmark = pytest.mark.slow   # libcosim and Ecos runs
+
 DRIVER = Path(__file__).resolve().parent / "engine_driver.py"
 ENGINE_MODULES = {"libcosim": ("libcosimpy.CosimExecution", "pip install libcosimpy"),
                   "ecos": ("ecospy", "pip install ecospy, and Debian's libtbb12: apt-get install libtbb12")}

@@ -3,6 +3,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow   # the example scripts
+
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 

@@ -28,6 +28,7 @@ def real_variables(fmu_dir, model, causalities):
     return [v.name for v in md.modelVariables if v.type == "Real" and v.causality in causalities]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", sorted(MODELS))
 def test_fuzzed_parameters_inputs_and_step_sizes(fmu_dir, model):
     parameters = real_variables(fmu_dir, model, ("parameter",))
@@ -150,6 +151,7 @@ def rss_mb():
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
 
 
+@pytest.mark.slow
 def test_an_hour_of_the_paper_scenario(fmu_dir):
     samples = []
 
@@ -175,6 +177,7 @@ def test_an_hour_of_the_paper_scenario(fmu_dir):
     assert samples[-1][1] - start < 2.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", sorted(MODELS))
 def test_ten_thousand_instantiate_free_cycles(fmu_dir, model):
     path = str(fmu_dir / f"{model}.fmu")

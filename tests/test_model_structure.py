@@ -19,6 +19,8 @@ from cosim import simulate
 from ansftsmc.paper import paper_system
 from fmi_helpers import ERROR, OK, Instance
 
+pytestmark = pytest.mark.slow   # robot FMUs built from URDFs
+
 #: a state away from every special case (no zero error, no symmetry between the joints)
 INPUTS = {"q[1]": 0.3, "q[2]": -0.2, "dq[1]": 0.1, "dq[2]": 0.4, "q_ref[1]": 1.1, "q_ref[2]": 0.9,
           "dq_ref[1]": 0.2, "dq_ref[2]": -0.1, "ddq_ref[1]": 0.05, "ddq_ref[2]": 0.3,

@@ -18,6 +18,8 @@ from ansftsmc.robots import ROBOT_DIR, RobotBuildError, build_robot
 from cosim import simulate
 from fmi_helpers import ERROR, OK, Instance
 
+pytestmark = pytest.mark.slow   # robot FMUs built from URDFs
+
 PAPER_URDF = ROBOT_DIR / "paper_two_link.urdf"
 UR5_URDF = ROBOT_DIR / "ur5.urdf"
 BRANCH_URDF = Path(__file__).resolve().parent / "robots" / "spatial_branch.urdf"

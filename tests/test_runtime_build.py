@@ -21,7 +21,8 @@ import pytest
 
 from ansftsmc import elf, runtime
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="self-contained FMUs are linux64")
+pytestmark = [pytest.mark.slow,   # runtime closures of several CPythons
+              pytest.mark.skipif(not sys.platform.startswith("linux"), reason="self-contained FMUs are linux64")]
 
 STDLIB = Path(sysconfig.get_paths()["stdlib"]).resolve()
 DYNLOAD = Path(importlib.util.find_spec("_json").origin).resolve().parent   # where this Python loads extensions from

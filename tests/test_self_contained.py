@@ -22,7 +22,8 @@ C_HOST = Path(__file__).resolve().parent / "c_host"
 HEADERS = Path(fmpy.__file__).parent / "c-code"
 STEPS = 200
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="self-contained FMUs are linux64")
+pytestmark = [pytest.mark.slow,   # machines without Python, Debian root file systems, every runtime mix
+              pytest.mark.skipif(not sys.platform.startswith("linux"), reason="self-contained FMUs are linux64")]
 
 
 def compile_c(source, target, *flags):

@@ -22,6 +22,8 @@ from cosim.cluster import REFERENCE, ship
 from cosim.sweep import Grid, Vary, study_runs, sweep
 from sweep_helpers import RECORD, cached_fmus, fragile_evaluation, suspicious
 
+pytestmark = pytest.mark.slow   # a real dask cluster of processes
+
 ROOT = Path(__file__).resolve().parent.parent
 TESTS = Path(__file__).resolve().parent
 DASK = Path(sys.executable).with_name("dask")

@@ -31,18 +31,23 @@ def shipped_urdf(name):
 
 
 def _module_text(model_name, base_module, base_class, robot, urdf, mixin=None):
+    from fmu_plant.robot_arm.codegen import generate
+    from fmu_plant.robot_arm.rigid_body import RobotModel
+
     imports = f"from {base_module} import {base_class}\n"
     bases = base_class
     if mixin is not None:
         imports = f"from {mixin[0]} import {mixin[1]}\n" + imports
         bases = f"{mixin[1]}, {base_class}"
-    return (f'"""{model_name}: {base_class} with the robot of {Path(urdf).name} baked in;'
-            ' written by `ansftsmc build --urdf`, do not edit."""\n'
+    return (f'"""{model_name}: {base_class} with the robot of {Path(urdf).name} baked in, and its dynamics'
+            ' generated; written by `ansftsmc build --urdf`, do not edit."""\n'
             f"{imports}\n"
             f"ROBOT = {robot!r}\n\n\n"
-            f"class {model_name}({bases}):\n"
+            + generate(RobotModel.from_dict(robot), Path(urdf).name)
+            + f"\n\nclass {model_name}({bases}):\n"
             f'    """{base_class} of robot {robot["name"]}."""\n\n'
-            "    robot = ROBOT\n")
+            "    robot = ROBOT\n"
+            "    generated = (STRUCTURE, forward_dynamics, mass_matrix_and_bias)\n")
 
 
 def _load(urdf):

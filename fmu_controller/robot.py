@@ -4,6 +4,7 @@ from fmu_common.slave import positive
 from fmu_controller.sampled import DEFAULT_TAU_MAX
 from fmu_plant.robot_arm.joints import joint_labels, joint_types_of
 from fmu_plant.robot_arm.parameters import declare_robot_parameters, read_robot_model
+from fmu_plant.robot_arm.generated import bind
 from fmu_plant.robot_arm.rigid_body import RobotModel, mass_matrix_and_bias
 
 
@@ -12,6 +13,9 @@ class RobotController:
 
     #: the baked robot: a :class:`RobotModel` dict (set by the build)
     robot = None
+    #: the robot's generated dynamics (fmu_plant/robot_arm/codegen.py, set by the build), or None
+    generated = None
+    _bound_to = None
     nominal_parameters = ("mass_scale", "mass", "armature", "damping", "friction", "gravity")
 
     def declare(self):
@@ -56,5 +60,9 @@ class RobotController:
         return read_robot_model(self, self.base, mass_scale=self.value("mass_scale"))
 
     def nominal_terms(self, q, dq):
-        """``(M0(q), C0(q, q') q' + G0(q))`` of the nominal model."""
-        return mass_matrix_and_bias(self.nominal, q, dq)
+        """``(M0(q), C0(q, q') q' + G0(q))`` of the nominal model: the generated code's, else rigid_body's."""
+        if self._bound_to is not self.nominal:     # a new nominal model (parameters read again)
+            bound = bind(self.nominal, self.generated) if self.generated is not None else None
+            self._terms = bound[1] if bound is not None else (lambda q, dq, m=self.nominal: mass_matrix_and_bias(m, q, dq))
+            self._bound_to = self.nominal
+        return self._terms(q, dq)

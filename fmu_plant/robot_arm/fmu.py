@@ -5,6 +5,7 @@ The build bakes the robot into a subclass of :class:`RobotArm`.  In each ``fmi2D
 equal RK4 sub-steps no longer than ``max_internal_step``.  Variables: docs/robots.md.
 """
 from fmu_common.slave import FmuSlave, positive
+from fmu_plant.robot_arm.generated import bind
 from fmu_plant.substeps import checked_substeps
 from fmu_plant.robot_arm.joints import joint_labels, joint_types_of
 from fmu_plant.robot_arm.parameters import declare_robot_parameters, read_robot_model
@@ -20,6 +21,8 @@ class RobotArm(FmuSlave):
 
     #: the baked robot: a :class:`RobotModel` dict (set by the build)
     robot = None
+    #: the robot's generated dynamics (fmu_plant/robot_arm/codegen.py, set by the build), or None
+    generated = None
     state_attributes = ("state",)
 
     def declare(self):
@@ -51,13 +54,15 @@ class RobotArm(FmuSlave):
                                                            for j in joints] + ["gravity"])
 
     def read_parameters(self):
-        self.model = read_robot_model(self, self.base)
+        self.model = model = read_robot_model(self, self.base)
         self.max_internal_step = self.value("max_internal_step")
+        bound = bind(model, self.generated) if self.generated is not None else None
+        self._forward = bound[0] if bound is not None else (lambda q, dq, tau: forward_dynamics(model, q, dq, tau))
 
     def _acceleration(self, q, dq, tau):
         friction = friction_torque(self.model, dq)
         try:
-            return forward_dynamics(self.model, q, dq, [a + b for a, b in zip(tau, friction)])
+            return self._forward(q, dq, [a + b for a, b in zip(tau, friction)])
         except OverflowError:   # a state or torque too large to compute with: the loop diverged
             self.fail(f"the closed loop diverged in the step from t = {self.time!r}: the arm's state or torque is"
                       f" too large to compute with (at its start q = {self.vector('q')}, dq = {self.vector('dq')},"

@@ -1,0 +1,60 @@
+"""A robot's generated dynamics (fmu_plant/robot_arm/codegen.py) bound to a RobotModel: its parameters
+as the tuple ``p`` the generated functions take, and a check that the model is the one generated for."""
+from fmu_plant.robot_arm import rigid_body
+
+SNAP = 1e-15
+_INERTIA = ("xx", "xy", "xz", "yy", "yz", "zz")
+
+
+def snap(x):
+    """``x``, or 0, 1 or -1 when it is within :data:`SNAP` of one (a frame entry such as cos(pi/2))."""
+    for exact in (0.0, 1.0, -1.0):
+        if abs(x - exact) <= SNAP:
+            return exact
+    return x
+
+
+def structure(model):
+    """What the generated code folds in: per joint its parent, type, frame, centre of mass and which
+    inertia entries are zero."""
+    return tuple((e[0], e[1], tuple(snap(x) for x in e[2:14]), tuple(e[15:18]),
+                  tuple(x != 0.0 for x in e[18:24]), e[24]) for e in model._kin)
+
+
+def parameter_names(model):
+    """The names of the generated functions' parameters ``p``: per body its mass and non-zero inertia
+    entries, then each joint's armature, then minus gravity."""
+    names = []
+    for i, e in enumerate(model._kin):
+        names.append(f"m{i}")
+        names.extend(f"I{i}{axes}" for axes, x in zip(_INERTIA, e[18:24]) if x != 0.0)
+    return names + [f"arm{i}" for i in range(model.n)] + ["ngx", "ngy", "ngz"]
+
+
+def parameter_values(model):
+    """``p`` for ``model``, in the order of :func:`parameter_names`."""
+    values = []
+    for e in model._kin:
+        values.append(e[14])
+        values.extend(x for x in e[18:24] if x != 0.0)
+    return tuple(values) + tuple(model._armature) + tuple(model._neg_gravity[3:])
+
+
+def bind(model, generated):
+    """``(forward_dynamics(q, dq, tau), mass_matrix_and_bias(q, dq))`` of the generated code
+    ``generated = (STRUCTURE, forward_dynamics, mass_matrix_and_bias)`` for ``model``, or None when it
+    was generated for another structure (then use rigid_body's). A singular M(q) or a state too large
+    to compute with raises rigid_body's error."""
+    shape, forward, both = generated
+    if structure(model) != shape:
+        return None
+    p = parameter_values(model)
+
+    def forward_dynamics(q, dq, tau):
+        ddq = forward(q, dq, tau, p)
+        return ddq if ddq is not None else rigid_body.forward_dynamics(model, q, dq, tau)
+
+    def mass_matrix_and_bias(q, dq):
+        return both(q, dq, p)
+
+    return forward_dynamics, mass_matrix_and_bias

@@ -9,7 +9,9 @@ serial chain, next to pinocchio's crba / nonLinearEffects / aba on the same robo
 (called from Python with ready numpy arrays), the two-link hot path
 ``fmu_plant.two_link_arm.dynamics.acceleration`` for reference, and the closed-loop budget of one
 1 ms communication step: the plant's RK4 with 2 sub-steps (8 forward dynamics) plus
-one controller evaluation (M and C q' + G once).
+one controller evaluation (M and C q' + G once).  Then the same for each robot's generated
+straight-line code (fmu_plant/robot_arm/codegen.py), the code the robot's FMUs run: forward dynamics
+and M and bias, their ratio to pinocchio and the speed-up over the generic algorithms.
 """
 import math
 import sys
@@ -67,9 +69,18 @@ def per_call(function, budget=0.2):
     return min(timeit.repeat(function, number=number, repeat=5)) / number * 1e6
 
 
-def rk4_step(model, q, dq, tau, h, substeps):
+def generated_functions(model):
+    """(forward_dynamics(q, dq, tau), mass_matrix_and_bias(q, dq)) of the robot's generated code."""
+    from fmu_plant.robot_arm import codegen, generated
+    namespace = {}
+    exec(compile(codegen.generate(model, "the benchmark"), "<generated>", "exec"), namespace)
+    return generated.bind(model, (namespace["STRUCTURE"], namespace["forward_dynamics"],
+                                  namespace["mass_matrix_and_bias"]))
+
+
+def rk4_step(model, q, dq, tau, h, substeps, forward=None):
     """The plant's integrator: RK4 sub-steps under a held torque, 4 forward dynamics each."""
-    fd = rb.forward_dynamics
+    fd = rb.forward_dynamics if forward is None else (lambda model, q, dq, tau: forward(q, dq, tau))
     sub = h / substeps
     half = 0.5 * sub
     for _ in range(substeps):
@@ -95,6 +106,7 @@ def main():
              f"  {'forward_dynamics':>22s}  {'8 FD + M&b':>10s}  {'RK4x2 + M&b':>11s}"
     print(header)
     print("-" * len(header))
+    rows = []
     for label, text, model in robots():
         n = model.n
         q = [0.3 + 0.1 * k for k in range(n)]
@@ -131,6 +143,18 @@ def main():
 
         print(f"{label:14s} {n:2d}  {cell('M')}  {cell('b')}  {ours['Mb']:10.1f}  {cell('fd')}"
               f"  {8 * ours['fd'] + ours['Mb']:10.0f}  {loop:11.0f}")
+        forward, both = generated_functions(model)
+        gen = {"fd": per_call(lambda: forward(q, dq, tau)), "Mb": per_call(lambda: both(q, dq))}
+        gen_loop = per_call(lambda: (rk4_step(model, q, dq, tau, 1e-3, 2, forward), both(q, dq)))
+        rows.append((label, n, gen, ours, theirs, gen_loop, loop))
+    print("\ngenerated code (the robot FMUs'): time per call [us], ratio to pinocchio, speed-up over the generic code")
+    header = f"{'robot':14s} {'n':>2s}  {'forward_dynamics':>28s}  {'M and bias':>16s}  {'RK4x2 + M&b':>18s}"
+    print(header)
+    print("-" * len(header))
+    for label, n, gen, ours, theirs, gen_loop, loop in rows:
+        pinocchio = f"{gen['fd'] / theirs['fd']:4.0f}x pin" if "fd" in theirs else "   - pin"
+        print(f"{label:14s} {n:2d}  {gen['fd']:7.1f} | {pinocchio} | {ours['fd'] / gen['fd']:4.2f}x"
+              f"  {gen['Mb']:7.1f} | {ours['Mb'] / gen['Mb']:4.2f}x  {gen_loop:9.0f} | {loop / gen_loop:4.2f}x")
     k = ArmConstants.of(TRUE_ARM)
     hot = per_call(lambda: acceleration(0.1, 1.0, 0.5, 0.2, -0.3, 3.0, 1.0, k, True))
     print(f"\nreference: the two-link hot path fmu_plant.two_link_arm.dynamics.acceleration (closed-form eq. 40, with d(t)):"
@@ -158,9 +182,9 @@ def law_and_loop():
     qr, dqr, ddqr = [x + 0.01 for x in q], [x - 0.02 for x in dq], [0.1] * 6
     M, b = rb.mass_matrix_and_bias(model, q, dq)
     print("\nUR5, per call [us]: nominal M and bias", f"{per_call(lambda: rb.mass_matrix_and_bias(model, q, dq)):.1f};",
-          "ANSFTSMC law", f"{per_call(lambda: ansftsmc.control_torque_n(q, dq, qr, dqr, ddqr, [0.1] * 3, ansftsmc.Gains(), M, b)):.1f};",
-          "NSTSMC law", f"{per_call(lambda: nstsmc.control_torque_n(q, dq, qr, dqr, ddqr, nstsmc.NSTSMCGains(C1=(2.5,) * 6), M, b)):.1f};",
-          "NSFTSMC law", f"{per_call(lambda: nsftsmc.control_torque_n(q, dq, qr, dqr, ddqr, nsftsmc.NSFTSMCGains(Gamma1=(2.0,) * 6, Gamma2=(5 / 3,) * 6), M, b)):.1f}")
+          "ANSFTSMC law", f"{per_call(lambda: ansftsmc.control_torque(q, dq, qr, dqr, ddqr, [0.1] * 3, ansftsmc.Gains(), M, b)):.1f};",
+          "NSTSMC law", f"{per_call(lambda: nstsmc.control_torque(q, dq, qr, dqr, ddqr, nstsmc.NSTSMCGains(C1=(2.5,) * 6), M, b)):.1f};",
+          "NSFTSMC law", f"{per_call(lambda: nsftsmc.control_torque(q, dq, qr, dqr, ddqr, nsftsmc.NSFTSMCGains(Gamma1=(2.0,) * 6, Gamma2=(5 / 3,) * 6), M, b)):.1f}")
     with tempfile.TemporaryDirectory() as fmu_dir:
         build_robot(ROBOT_DIR / "ur5.urdf", fmu_dir, name="UR5", log=lambda *_: None)
         system = load("ur5", fmu_dir=fmu_dir).system

@@ -57,11 +57,19 @@ def ur5_tracking(fmu_dir):
     return "\n".join(lines) + "\n"
 
 
+def engine_timings(fmu_dir):
+    """``bench/RESULTS_engines.md`` as ``bench/bench_engines.py`` last wrote it (timings are measured in
+    bench/, never in the tests: the document must show the file, not other numbers)."""
+    text = (ROOT / "bench" / "RESULTS_engines.md").read_text()
+    return "#### " + text[2:] if text.startswith("# ") else text      # its title, a heading of the page
+
+
 #: name: (document, function of the FMU folder that gives the table)
 TABLES = {
     "comparisons": ("docs/comparisons.md", comparison_table),
     "paper results": ("README.md", paper_results),
     "ur5 tracking": ("docs/robots.md", ur5_tracking),
+    "engine timings": ("docs/engines.md", engine_timings),
 }
 
 

@@ -53,6 +53,15 @@ the missing runs are run, and the tables equal those of an uninterrupted study."
 then:
   python -m fmpy.cross_check.validate_vendor_repo xc     # fmpy's checker (no trailing slash!)
   ansftsmc validate --cross-check xc""",
+    "tune": """examples:
+  ansftsmc tune paper --gain k1 --gain lambda1 --seed 1            # two gains in their recommended ranges
+  ansftsmc tune ur5 --generations 20 --settle 4 --out out/ur5_tuned
+  ansftsmc tune paper --controller NSFTSMC --gain b0=0:20 --gain delta=0:0.1
+  ansftsmc run out/tune_paper/best.toml                          # the best gains found
+
+The cost of a run: the |error| integral after --settle, plus --weight times the torques' total
+variation; a torque above the controller's tau_max is infeasible.  Every candidate is kept in
+<out>/evaluations.jsonl; stopped, the same command with --resume runs only the others.""",
     "info": """examples:
   ansftsmc info build/fmus/ANSFTSMC.fmu""",
 }
@@ -416,6 +425,75 @@ def command_sweep(args):
     return 0
 
 
+def _gains(items):
+    """``--gain k1`` (its recommended range) or ``--gain k1=0.5:3`` -> {name: None or (low, high)}."""
+    gains = {}
+    for item in items or []:
+        name, equals, bounds = item.partition("=")
+        if not equals:
+            gains[name.strip()] = None
+            continue
+        low, colon, high = bounds.partition(":")
+        try:
+            gains[name.strip()] = (float(low), float(high))
+        except ValueError:
+            raise UserError(f"--gain {item!r}: expected NAME or NAME=LOW:HIGH, e.g. k1=0.5:3") from None
+        if not colon:
+            raise UserError(f"--gain {item!r}: expected NAME or NAME=LOW:HIGH, e.g. k1=0.5:3")
+    return gains
+
+
+def command_tune(args):
+    from ansftsmc.tune import TuneError, gain_space, start_cost, tune, write_results
+    from cosim.system import model_description
+
+    log = (lambda *_: None) if args.quiet else print
+    _build_for(args, log)
+    scenario = _scenario(args, stop_time=args.stop_time, step_size=args.step_size)
+    system = scenario.system
+    fmu = system.components["controller"]
+    variables = {v.name: v for v in model_description(fmu).modelVariables}
+    set_values = system.parameters.get("controller", {})
+    ranges = {name: bounds for name, bounds in _ranges(fmu).items() if variables[name].type == "Real"
+              and variables[name].causality == "parameter"}
+    values = {name: float(set_values.get(name, variables[name].start)) for name in ranges}
+    n = sum(1 for v in model_description(system.components["plant"]).modelVariables if v.name.startswith("q["))
+    if "tau_max" in variables:
+        tau_max = [float(set_values.get("tau_max", variables["tau_max"].start))] * n
+    else:
+        tau_max = [float(set_values.get(f"tau_max[{i}]", variables[f"tau_max[{i}]"].start)) for i in range(1, n + 1)]
+    if not 0.0 <= args.settle < scenario.stop_time:
+        raise UserError(f"--settle {args.settle}: must lie in [0, {scenario.stop_time:g}) (the stop time)")
+    try:
+        space = gain_space(ranges, values, _gains(args.gain))
+    except TuneError as exc:
+        raise UserError(str(exc)) from None
+    out = Path(args.out or Path("out") / f"tune_{_folder_name(scenario.name)}")
+    log(f"tuning {', '.join(name for name, *_ in space)} of {Path(fmu).name} on {scenario.name}"
+        f" ({scenario.stop_time:g} s): {args.generations} generations of {args.population * len(space)} candidates")
+    progress = _Progress(args.quiet, "run")
+    try:
+        best, best_cost, history = tune(system, space, out, stop_time=scenario.stop_time, step_size=scenario.step_size,
+                                        master=scenario.master, settle=args.settle, weight=args.weight,
+                                        tau_max=tau_max, seed=args.seed, generations=args.generations,
+                                        population=args.population, workers=args.workers, scheduler=args.scheduler,
+                                        security=_security(args), resume=args.resume, progress=progress, log=log)
+    except TuneError as exc:
+        raise UserError(str(exc)) from None
+    except KeyboardInterrupt:
+        progress.close()
+        print(f"ansftsmc tune: stopped; the candidates evaluated so far are in {out / 'evaluations.jsonl'};"
+              " the same command with --resume goes on from them", file=sys.stderr)
+        return 130
+    finally:
+        progress.close()
+    path = write_results(out, scenario, best, best_cost, history, space)
+    print(f"best J = {best_cost:.6g} (the scenario's gains: {start_cost(history, space):.6g}) after {len(history)} runs:"
+          f" {', '.join(f'{k} = {v:.6g}' for k, v in best.items())}")
+    log(f"wrote {path}, {out / 'history.csv'} and {out / 'history.png'}; run it: ansftsmc run {path}")
+    return 0
+
+
 def command_cross_check(args):
     from ansftsmc.build import build_all
     from ansftsmc.cross_check import STEP_SIZE, STOP_TIME, CrossCheckError, Experiment, cross_check, update_references
@@ -624,6 +702,29 @@ def make_parser():
     p.add_argument("--tolerance", type=float, default=1e-9, help="replay tolerance: |y - y_ref| <= TOLERANCE"
                    " x max(1, |y_ref|) (default: 1e-9)")
     p.add_argument("--no-simulate", action="store_true", help="check the files only, do not replay the FMUs")
+    p = add("tune", "Search a controller's gains (within the FMU's ranges) for the lowest tracking cost, in"
+            " parallel on dask; write the best as a scenario.", command_tune)
+    p.add_argument("scenario", nargs="?", default="paper", help="scenario file or name (default: paper)")
+    p.add_argument("--controller", type=_controller, choices=list(CONTROLLERS), metavar="|".join(CONTROLLERS),
+                   help="swap the FMU of the component 'controller'")
+    p.add_argument("--gain", action="append", metavar="NAME[=LOW:HIGH]", help="a gain to search (repeatable):"
+                   " in its recommended range, or in LOW:HIGH (default: every gain with a recommended range)")
+    p.add_argument("--settle", type=float, default=2.0, help="the cost integrates |e| from this time on, in s"
+                   " (default: 2)")
+    p.add_argument("--weight", type=float, default=1e-6, help="weight of the torques' total variation in the"
+                   " cost, rad s per N m (default: 1e-6)")
+    p.add_argument("--generations", type=int, default=10, help="generations of differential evolution (default: 10)")
+    p.add_argument("--population", type=int, default=8, help="candidates per gain and generation (default: 8)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the search: the same seed, the same gains")
+    p.add_argument("--stop-time", type=float, help="stop time of each run in s (default: the scenario's)")
+    p.add_argument("--step-size", type=float, help="communication step in s (default: the scenario's)")
+    p.add_argument("--workers", type=int, default=2, help="local dask worker processes (0: in this process)")
+    p.add_argument("--scheduler", help="an existing dask scheduler instead (tcp://..., or tls:// with --tls-*)")
+    p.add_argument("--tls-ca-file", metavar="PEM", help="TLS: the certificate authority")
+    p.add_argument("--tls-cert", metavar="PEM", help="TLS: this client's certificate")
+    p.add_argument("--tls-key", metavar="PEM", help="TLS: this client's private key")
+    p.add_argument("--resume", action="store_true", help="go on from <out>/evaluations.jsonl of the same search")
+    p.add_argument("--out", help="output folder (default: out/tune_<scenario name>)")
     p = add("cross-check", "Write an FMI cross-check tree (fmus/2.0/cs/<platform>/<tool>/<version>/<Model>/ with"
             " the FMU, _in.csv, _ref.csv, _ref.opt, ReadMe.txt, _cc.sh) for the project's FMUs and others.",
             command_cross_check)

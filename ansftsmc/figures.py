@@ -207,3 +207,13 @@ def sweep_figures(rows, series, out_dir, stop_time, metrics=("IAE", "t_conv(0.01
         axes[0].legend(fontsize="small")
         paths.append(_save(fig, out_dir / "error_envelopes.png"))
     return paths
+
+
+def tuning_figure(costs, path):
+    """``ansftsmc tune``'s history: each candidate's cost and the best so far, per evaluation (log scale)."""
+    fig, ax = _axes("ansftsmc tune: cost J per evaluated candidate", xlabel="evaluation", ylabel="J")
+    costs = np.asarray(costs, dtype=float)
+    ax.semilogy(costs, ".", markersize=3, color="0.6", label="candidate")
+    ax.semilogy(np.minimum.accumulate(costs), "-", label="best so far")
+    ax.legend()
+    return _save(fig, path)

@@ -1,0 +1,103 @@
+"""``ansftsmc tune``: a seeded differential evolution of a controller's gains on the sweep machinery, the
+best gains written as a scenario that ``ansftsmc run`` takes; its cost recomputed here with numpy."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from fmpy.util import read_csv
+
+pytestmark = pytest.mark.slow   # many co-simulations, on a dask cluster
+
+SEARCH = ["--gain", "k1", "--gain", "lambda1", "--generations", "2", "--population", "3", "--stop-time", "3",
+          "--settle", "1", "--seed", "4"]
+WEIGHT = 1e-6
+
+
+def cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "ansftsmc", *map(str, args)], cwd=cwd, capture_output=True,
+                          text=True, timeout=600)
+
+
+def best_line(done):
+    assert done.returncode == 0, done.stderr
+    return next(line for line in done.stdout.splitlines() if line.startswith("best J = "))
+
+
+def recomputed_cost(results_csv, settle=1.0, weight=WEIGHT):
+    """J of a run from its results.csv, with numpy: sum_i int_{t >= settle} |q_i - q_ref_i| dt + w sum_i TV(tau_i)."""
+    r = read_csv(str(results_csv))
+    t = r["time"]
+    after = t >= settle - 1e-12
+    j = 0.0
+    for i in (1, 2):
+        e = np.abs(r[f"plant.q[{i}]"] - r[f"reference.q_ref[{i}]"])[after]
+        j += float(np.sum(0.5 * (e[1:] + e[:-1]) * np.diff(t[after])))
+        j += weight * float(np.abs(np.diff(r[f"controller.tau[{i}]"])).sum())
+    return j
+
+
+def test_tune_improves_on_the_start_writes_a_runnable_scenario_and_is_reproducible(fmu_dir, tmp_path):
+    done = cli("tune", *SEARCH, "--workers", "2", "--out", "a", "--build-dir", fmu_dir, cwd=tmp_path)
+    line = best_line(done)
+    best = float(line.split("best J = ")[1].split()[0])
+    start = float(line.split("the scenario's gains: ")[1].split(")")[0])
+    assert best <= start
+    # the scenario it wrote runs, and its cost is the one reported
+    done = cli("run", "a/best.toml", "--no-plots", "--out", "run", "--build-dir", fmu_dir, "-q", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    written = float((tmp_path / "a" / "best.toml").read_text().splitlines()[0].split("J = ")[1])   # repr
+    assert written == pytest.approx(best, rel=1e-5)
+    assert recomputed_cost(tmp_path / "run" / "results.csv") == pytest.approx(written, rel=1e-9)
+    # the paper's gains by the same cost: the start
+    done = cli("run", "paper", "--stop-time", "3", "--no-plots", "--out", "paper", "--build-dir", fmu_dir, "-q",
+               cwd=tmp_path)
+    assert recomputed_cost(tmp_path / "paper" / "results.csv") == pytest.approx(start, rel=1e-5)   # printed to 6 digits
+    # the same seed gives the same gains, serially in this process as on dask
+    again = best_line(cli("tune", *SEARCH, "--workers", "0", "--out", "b", "--build-dir", fmu_dir, cwd=tmp_path))
+    assert again.split(" after ")[1] == line.split(" after ")[1]
+    # at most (generations + 1) x population x gains candidates, each run once (a repeated one is not rerun)
+    journal = (tmp_path / "a" / "evaluations.jsonl").read_text()
+    evaluated = len(journal.splitlines()) - 1
+    assert 2 * 3 <= evaluated <= 3 * 2 * 3 and f"after {evaluated} runs" in line
+    assert len((tmp_path / "a" / "history.csv").read_text().splitlines()) == 1 + evaluated
+    assert (tmp_path / "a" / "history.png").is_file()
+    # resumed, a finished search runs nothing again
+    resumed = cli("tune", *SEARCH, "--workers", "0", "--out", "a", "--resume", "--build-dir", fmu_dir, cwd=tmp_path)
+    assert best_line(resumed) == line and f"resuming: {evaluated} candidates already evaluated" in resumed.stdout
+    assert (tmp_path / "a" / "evaluations.jsonl").read_text() == journal
+
+
+def test_a_perturbed_start_finds_gains_at_least_as_good_as_the_papers(fmu_dir, tmp_path):
+    from ansftsmc.paper import SCENARIO_DIR
+    text = (SCENARIO_DIR / "paper.toml").read_text().replace("[parameters.controller]\n",
+                                                            "[parameters.controller]\nk1 = 0.6\nlambda1 = 4.8\n")
+    (tmp_path / "perturbed.toml").write_text(text)
+    line = best_line(cli("tune", "perturbed.toml", *SEARCH, "--workers", "0", "--out", "t", "--build-dir", fmu_dir,
+                         cwd=tmp_path))
+    done = cli("run", "paper", "--stop-time", "3", "--no-plots", "--out", "paper", "--build-dir", fmu_dir, "-q",
+               cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert float(line.split("best J = ")[1].split()[0]) <= recomputed_cost(tmp_path / "paper" / "results.csv")
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--gain", "b0"], "--gain b0: not a parameter of the controller with a declared range"),
+    (["--controller", "NSFTSMC", "--gain", "delta"], "--gain delta: the FMU declares no recommended range for it"),
+    (["--gain", "k1=0:3"], "--gain k1=0.0:3.0: the range must be LOW < HIGH within (0.0, inf)"),
+    (["--gain", "k1=1"], "--gain 'k1=1': expected NAME or NAME=LOW:HIGH"),
+    (["--settle", "20"], "--settle 20.0: must lie in [0, 10)"),
+])
+def test_what_cannot_be_searched_is_said(fmu_dir, tmp_path, arguments, message):
+    done = cli("tune", *arguments, "--workers", "0", "--build-dir", fmu_dir, cwd=tmp_path)
+    assert done.returncode == 2 and message in done.stderr, done.stderr
+
+
+def test_the_cost_of_infeasible_and_failed_runs():
+    from ansftsmc.tune import FAILED, INFEASIBLE, cost
+    row = {"iae_after": 0.5, "tv": 1e3, "max_tau[1]": 10.0, "max_tau[2]": 30.0}
+    assert cost(row, 1e-3, [50.0, 50.0]) == 0.5 + 1.0
+    assert cost(row, 1e-3, [50.0, 20.0]) == INFEASIBLE + 10.0
+    assert cost({"error": "diverged"}, 1e-3, [50.0, 50.0]) == FAILED
+    assert json.loads(json.dumps(FAILED)) == FAILED

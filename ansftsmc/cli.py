@@ -167,10 +167,31 @@ class _Progress:
             self.bar = None
 
 
+def _scenario_components(args):
+    """The scenario file's [components] (FMU file names as written), or None if it cannot be read."""
+    from ansftsmc.paper import SCENARIO_DIR
+    from cosim.scenario import ScenarioError, scenario_path, tomllib
+    try:
+        return dict(tomllib.loads(scenario_path(args.scenario, (SCENARIO_DIR,)).read_text())["components"])
+    except (ScenarioError, OSError, KeyError, TypeError, ValueError):
+        return None
+
+
+def _controller_file(args):
+    """--controller's FMU file: ``NSTSMC.fmu``, or ``UR5_NSTSMC.fmu`` where the scenario's controller is a
+    robot's (``UR5_ANSFTSMC.fmu``)."""
+    from ansftsmc.models import CONTROLLERS
+    current = Path(str((_scenario_components(args) or {}).get("controller", ""))).stem
+    for name in CONTROLLERS:
+        if current.endswith("_" + name):
+            return f"{current[:-len(name)]}{args.controller}.fmu"
+    return f"{args.controller}.fmu"
+
+
 def _scenario(args, overrides=None, **options):
     from ansftsmc.paper import load
     from cosim.scenario import ScenarioError
-    components = {"controller": f"{args.controller}.fmu"} if getattr(args, "controller", None) else None
+    components = {"controller": _controller_file(args)} if getattr(args, "controller", None) else None
     try:
         scenario = load(args.scenario, fmu_dir=args.build_dir, overrides=overrides, components=components, **options)
         if scenario.open_inputs:
@@ -208,14 +229,11 @@ def _models_of(args):
     them for ``compare`` of the paper loop; none for a robot's; all when the scenario cannot be read
     (loading it then says why)."""
     from ansftsmc.models import BY_NAME
-    from ansftsmc.paper import SCENARIO_DIR
-    from cosim.scenario import ScenarioError, scenario_path, tomllib
-    try:
-        files = dict(tomllib.loads(scenario_path(args.scenario, (SCENARIO_DIR,)).read_text())["components"])
-    except (ScenarioError, OSError, KeyError, TypeError, ValueError):
+    files = _scenario_components(args)
+    if files is None:
         return list(BY_NAME)
     if getattr(args, "controller", None):
-        files["controller"] = f"{args.controller}.fmu"
+        files["controller"] = _controller_file(args)
     named = [Path(f).stem for f in files.values() if isinstance(f, str) and Path(f).parent == Path(".")]
     if args.command == "compare" and any(name in BY_NAME for name in named):
         return list(BY_NAME)

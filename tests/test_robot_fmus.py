@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from fmpy.util import read_csv
 import pinocchio as pin
 import pytest
 from fmpy import read_model_description
@@ -388,6 +389,12 @@ def test_cli_builds_a_robot_and_runs_and_compares_the_ur5_scenario(robot_dir, tm
     table = (tmp_path / "cmp" / "metrics.csv").read_text().splitlines()
     from ansftsmc.compare import CASES
     assert len(table) == 1 + len(CASES) * 6      # every case of every controller, six joints
+    # --controller swaps in the robot's controller, in any case (not the two-link NSFTSMC.fmu)
+    done = subprocess.run([sys.executable, "-m", "ansftsmc", "run", "ur5", "--controller", "nsftsmc", "--set",
+                           "controller.delta=0.1", "--stop-time", "0.002", "--no-plots", "--build-dir", str(robot_dir),
+                           "--out", str(tmp_path / "swapped"), "-q"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "controller.S[6]" in read_csv(tmp_path / "swapped" / "results.csv").dtype.names
     # the baselines with the paper's bounds diverge on the UR5 within milliseconds: said as such
     failed = [row for row in csv.DictReader(table) if row["failed"]]
     assert failed and all("the closed loop diverged in the step from t = " in row["failed"] for row in failed)

@@ -254,9 +254,18 @@ def _build_for(args, log):
     models = _models_of(args)
     if models:
         build_all(args.build_dir, models=models, log=log, self_contained=self_contained)
-    urdf = shipped_urdf(args.scenario)
-    if urdf is not None:
-        build_robot(urdf, args.build_dir, name=args.scenario.upper(), log=log, self_contained=self_contained)
+    for prefix in _shipped_robots_of(args):
+        build_robot(shipped_urdf(prefix.lower()), args.build_dir, name=prefix, log=log, self_contained=self_contained)
+
+
+def _shipped_robots_of(args):
+    """The shipped robots (``UR5``) whose FMUs (``UR5_ANSFTSMC.fmu``) the scenario names."""
+    from ansftsmc.robots import shipped_urdf
+    files = list((_scenario_components(args) or {}).values())
+    if getattr(args, "controller", None):
+        files.append(_controller_file(args))
+    prefixes = {Path(str(f)).stem.split("_")[0] for f in files if "_" in Path(str(f)).stem}
+    return sorted(p for p in prefixes if p.isupper() and shipped_urdf(p.lower()) is not None)
 
 
 def _folder_name(name):

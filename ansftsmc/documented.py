@@ -42,18 +42,24 @@ def paper_results(fmu_dir):
 
 
 def ur5_tracking(fmu_dir):
-    """ANSFTSMC on the UR5 (``ansftsmc run ur5``, 6 s): each joint's largest error during and after the move."""
+    """ANSFTSMC on the UR5 (``ansftsmc run ur5`` and ``ur5_tuned``, 6 s): each joint's largest error during
+    the move and from 1 s after it (t >= 4 s), with the paper's gains and with the tuned ones."""
     from ansftsmc.metrics import joint_errors, max_abs
     from ansftsmc.paper import load
     from cosim import simulate
-    scenario = load("ur5", fmu_dir=fmu_dir)
-    result = simulate(scenario.system, stop_time=scenario.stop_time, step_size=scenario.step_size,
-                      master=scenario.master)
-    t = result["time"]
-    lines = ["| joint | max \\|e\\| during the move (t ≤ 3 s) | max \\|e\\| over [5, 6] s |", "|---|---|---|"]
+    results = []
+    for name in ("ur5", "ur5_tuned"):
+        scenario = load(name, fmu_dir=fmu_dir)
+        results.append(simulate(scenario.system, stop_time=scenario.stop_time, step_size=scenario.step_size,
+                                master=scenario.master))
+    paper, tuned = results
+    t = paper["time"]
+    lines = ["| joint | max \\|e\\| during the move (t ≤ 3 s), paper's gains | max \\|e\\| for t ≥ 4 s, paper's gains"
+             " | max \\|e\\| for t ≥ 4 s, tuned (`ur5_tuned`) |", "|---|---|---|---|"]
     for i in range(1, 7):
-        e = joint_errors(result, i)
-        lines.append(f"| {i} | {max_abs(t, e, 0.0, 3.0):.2g} rad | {max_abs(t, e, 5.0):.2g} rad |")
+        e, f = joint_errors(paper, i), joint_errors(tuned, i)
+        lines.append(f"| {i} | {max_abs(t, e, 0.0, 3.0):.2g} rad | {max_abs(t, e, 4.0):.2g} rad |"
+                     f" {max_abs(tuned['time'], f, 4.0):.2g} rad |")
     return "\n".join(lines) + "\n"
 
 

@@ -1,5 +1,7 @@
 """What every controller FMU shares: one interface (swap a controller by changing an FMU file name) and
 the sampled-data timing, the law once per step and ``tau`` held (docs/mathematics.md section 7)."""
+import math
+
 from fmu_common.slave import FmuSlave, positive
 from fmu_plant.two_link_arm.dynamics import NOMINAL_ARM, ArmParameters, mass_matrix_and_bias
 from fmu_plant.two_link_arm.parameters import declare_arm_parameters, read_arm_constants
@@ -92,8 +94,14 @@ class SampledController(FmuSlave):
         tells whether a torque was limited at this sample."""
 
     def _evaluate(self):
-        tau, S, extra = self.law(self.vector("q"), self.vector("dq"), self.vector("q_ref"),
-                                 self.vector("dq_ref"), self.vector("ddq_ref"))
+        try:
+            tau, S, extra = self.law(self.vector("q"), self.vector("dq"), self.vector("q_ref"),
+                                     self.vector("dq_ref"), self.vector("ddq_ref"))
+        except OverflowError:    # a power of a number too large: as a torque that is not finite
+            tau = [math.inf] * self.n_joints
+        if not all(x - x == 0.0 for x in tau):   # NaN or inf: the law cannot go on (the loop diverged)
+            self.fail(f"the torque is not finite at t = {self.time!r}: tau = {list(tau)} from q = {self.vector('q')},"
+                      f" dq = {self.vector('dq')}; the loop diverged, or the gains are too large for this arm")
         saturated = False
         if self.tau_limit is not None:
             limited = [min(max(x, -limit), limit) for x, limit in zip(tau, self.tau_limit)]

@@ -9,7 +9,7 @@ import reference_numpy as ref
 from ansftsmc import metrics
 from fmpy import read_model_description
 
-from fmi_helpers import OK, Instance
+from fmi_helpers import ERROR, OK, Instance
 
 RNG = np.random.default_rng(2026)
 
@@ -206,11 +206,11 @@ def test_ansftsmc_fmu_b_hat_starts_at_b_hat_start_and_follows_eq_23(fmu_dir):
 
 def test_torque_limit_does_not_hide_a_non_finite_torque(fmu_dir):
     # finite but huge rates overflow the law to NaN torques; the limit clips numbers, it must not turn
-    # NaN into +-tau_max (the arm then refuses the NaN input instead of moving on a made-up torque)
+    # NaN into +-tau_max: the controller refuses the torque (an error naming it), limited or not
     inputs = {"dq[1]": 1e200}
     for limit in (False, True):
         fmu = Instance(fmu_dir / "ANSFTSMC.fmu")
-        assert fmu.initialize(inputs, booleans={"limit_torque": limit}) == OK
-        status, tau = fmu.get_real(["tau[1]", "tau[2]"])
+        assert fmu.initialize(inputs, booleans={"limit_torque": limit}) == ERROR
+        messages = list(fmu.messages)
         fmu.free()
-        assert status == OK and all(np.isnan(tau)), (limit, tau)
+        assert any("the torque is not finite at t = 0.0: tau = [nan, nan]" in text for _, text in messages), messages

@@ -222,3 +222,14 @@ def test_pythonfmu_instantiation_keeps_the_script_globals_alive(fmu_dir):
         counts.append(sys.getrefcount(sys.modules[module_name].__dict__))
     # steady after the first cycles: neither released (the crash) nor growing per instance
     assert len(set(counts[5:])) == 1 and counts[-1] >= 2
+
+
+@pytest.mark.parametrize("controller", ["ANSFTSMC.fmu", "NSTSMC.fmu", "NSFTSMC.fmu", "CTC.fmu"])
+def test_a_torque_that_is_not_finite_is_the_controllers_error(fmu_dir, controller):
+    # finite inputs so large that the law's torque overflows: the controller says so, not the arm later
+    instance = Instance(str(fmu_dir / controller))
+    assert instance.initialize() == OK
+    huge = {name: 1e308 for name in ("q_ref[1]", "dq_ref[1]", "ddq_ref[1]")}
+    assert instance.set_real(huge) == OK
+    assert instance.status("fmi2DoStep", 0.0, 1e-3, 1) == ERROR
+    assert any("the torque is not finite at t = 0.0: tau = [" in text for _, text in instance.messages), instance.messages

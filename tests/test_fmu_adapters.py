@@ -101,6 +101,26 @@ def test_nstsmc_fmu_maps_every_gain_by_name(fmu_dir, printed):
         np.testing.assert_allclose(S, expected_S, rtol=1e-12, atol=1e-12)
 
 
+def test_ctc_fmu_maps_every_gain_and_input_by_name(fmu_dir):
+    # bug caught: the CTC FMU handing its law qd'' for qd' and qd' for qd'' (control_torque's
+    # arguments swapped), which the paper loop's loose error bounds let pass; also Kp/Kd or their
+    # joints swapped, the nominal model's parameters swapped or ignored. The expected torque is the
+    # textbook law written in numpy on the paper's matrices (reference_numpy):
+    # tau = M0(q) (qd'' + Kd (qd' - q') + Kp (qd - q)) + C0(q, q') q' + G0(q), and S = q - qd
+    rng = np.random.default_rng(31)   # its own: the other tests' draws from RNG stay as they were
+    for _ in range(5):
+        kp, kd = rng.uniform(20, 200, 2), rng.uniform(5, 40, 2)
+        q, dq, qd, dqd, ddqd = (rng.uniform(-1.5, 1.5, 2) for _ in range(5))
+        inputs = {f"{name}[{i + 1}]": float(v[i]) for name, v in (("q", q), ("dq", dq), ("q_ref", qd),
+                                                                  ("dq_ref", dqd), ("ddq_ref", ddqd)) for i in range(2)}
+        parameters = {**NOMINAL, "Kp[1]": kp[0], "Kp[2]": kp[1], "Kd[1]": kd[0], "Kd[2]": kd[1]}
+        tau, S = torque(fmu_dir, "CTC", parameters, inputs)
+        expected = (ref.M(q, NOMINAL) @ (ddqd + kd * (dqd - dq) + kp * (qd - q))
+                    + ref.C(q, dq, NOMINAL) @ dq + ref.G(q, NOMINAL))
+        np.testing.assert_allclose(tau, expected, rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(S, q - qd, rtol=0, atol=1e-15)
+
+
 def test_convergence_time_is_the_sample_after_the_last_excursion():
     # bug caught: returning the sample of (or before) the last excursion instead of the one after it
     t = np.arange(8) * 0.5

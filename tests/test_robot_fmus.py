@@ -316,6 +316,37 @@ def test_robot_fmus_name_their_urdf_joints_and_declare_units_per_joint_type(robo
     assert seen == set(units)
 
 
+def test_robot_parameters_name_the_urdf_link_and_have_the_units_of_their_joint_type(robot_dir):
+    # the plant's and the nominal model's robot parameters (fmu_plant/robot_arm/parameters.py) on the
+    # branching arm (revolute, prismatic and continuous joints): mass[i] names the URDF link joint i
+    # moves (its <child>, read with ElementTree; bug caught: labels and links zipped the other way round)
+    # and each quantity has the SI unit of its joint type (bug caught: armature declared as a damping,
+    # damping as an inertia or a torque): armature is a moment of inertia (kg.m2) on a revolute joint,
+    # a mass on a prismatic one; viscous damping N.m.s/rad or N.s/m; Coulomb friction N.m or N
+    import xml.etree.ElementTree as ET
+
+    build_robot(BRANCH_URDF, robot_dir, name="Branch", log=lambda *_: None)
+    urdf = {j.get("name"): (j.get("type"), j.find("child").get("link"))
+            for j in ET.parse(BRANCH_URDF).getroot().iter("joint") if j.get("type") != "fixed"}
+    assert {kind for kind, _ in urdf.values()} == {"revolute", "prismatic", "continuous"}
+    rotational = {"mass": "kg", "armature": "kg.m2", "damping": "N.m.s/rad", "friction": "N.m"}
+    translational = {"mass": "kg", "armature": "kg", "damping": "N.s/m", "friction": "N"}
+    for fmu in ("Arm", "NSTSMC"):
+        variables = {v.name: v for v in read_model_description(str(robot_dir / f"Branch_{fmu}.fmu")).modelVariables}
+        for i in range(1, len(urdf) + 1):
+            label = re.search(r"joint (\d+) \((\w+), (\w+)\)", variables[f"mass[{i}]"].description)
+            assert label and label.group(1) == str(i), variables[f"mass[{i}]"].description
+            kind, link = urdf[label.group(2)]
+            assert label.group(3) == kind
+            assert f"URDF link {link} " in variables[f"mass[{i}]"].description, (fmu, i, link)
+            units = translational if kind == "prismatic" else rotational
+            for base, unit in units.items():
+                v = variables[f"{base}[{i}]"]
+                assert f"joint {i} ({label.group(2)}, {kind})" in v.description, (fmu, v.name, v.description)
+                assert v.unit == unit, (fmu, v.name, kind, v.unit)
+        assert [variables[f"gravity[{k}]"].unit for k in (1, 2, 3)] == ["m/s2"] * 3
+
+
 def test_trajectory_with_nothing_set_holds_the_arms_start_pose(robot_dir):
     # the loop with every default starts at rest: the reference holds the arm's default start pose
     # (q_start = 0, q' = 0) and the controllers' inputs start there too (bug caught: a default

@@ -107,3 +107,30 @@ def test_the_archive_lists_a_component_after_those_its_initial_outputs_need(fmus
                    connections=[("ramp.y", "integ.u"), ("integ.x", "last.u")])
     descriptions = {"ramp": read_model_description(fmus["Ramp"]), "integ": integrator, "last": integrator}
     assert initialization_order(chain, descriptions) == expected
+
+
+def test_the_archive_order_reads_structured_names_and_each_connection():
+    # FMI 2.0 structured names hold dots ("bus.y"): a connection end is the component, then
+    # everything after the first dot (as cosim.system.split_name reads it). Each connection counts on
+    # its own: c needs b through b.out.x on its in.u, not a through a.out.y on its in.v, on which
+    # c's initial output does not depend.
+    from types import SimpleNamespace
+
+    from cosim.ssp import initialization_order
+
+    def described(**unknowns):
+        return SimpleNamespace(initialUnknowns=[
+            SimpleNamespace(variable=SimpleNamespace(name=name),
+                            dependencies=None if known is None else [SimpleNamespace(name=k) for k in known])
+            for name, known in unknowns.items()])
+
+    chain = System(components={"c": "c.fmu", "b": "b.fmu", "a": "a.fmu"},
+                   connections=[("a.out.y", "b.in.u"), ("b.out.x", "c.in.u"), ("a.out.y", "c.in.v")])
+    descriptions = {"a": described(**{"out.y": None}), "b": described(**{"out.x": ["in.u"]}),
+                    "c": described(**{"out.z": ["in.u", "in.v"]})}
+    # c's out.z feeds nobody: c needs nothing at initialisation; b needs a
+    assert initialization_order(chain, descriptions) == ["c", "a", "b"]
+    chain.connections.append(("c.out.z", "a.in.w"))          # now c's initial output is used, and needs b
+    descriptions["c"] = described(**{"out.z": ["in.u"]})
+    descriptions["a"] = described(**{"out.y": []})           # dependencies="": on no input
+    assert initialization_order(chain, descriptions) == ["a", "b", "c"]

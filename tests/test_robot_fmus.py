@@ -532,3 +532,46 @@ def test_trajectory_defaults_are_the_documented_ones(robot_dir):
     np.testing.assert_allclose(x[:, 0], 10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5, atol=1e-12)
     assert x[1, 1] > 0.0                                       # moving from t = 0 on
     np.testing.assert_allclose(x[:, 2], 0.1 * np.sin(2 * np.pi * 0.5 * t), atol=1e-12)
+
+
+# ---- the generated dynamics inside the robot arm FMU ---------------------------------------------
+
+def ur5_arm_ddq(robot_dir, reals):
+    """The UR5 arm FMU's ddq after initialisation with ``reals`` set (q_start, dq_start, mass, ...)."""
+    arm = Instance(str(robot_dir / "UR5_Arm.fmu"))
+    assert arm.initialize(reals) == OK
+    status, ddq = arm.get_real([f"ddq[{i}]" for i in range(1, 7)])
+    arm.free()
+    assert status == OK
+    return ddq
+
+
+def test_the_arm_fmu_runs_its_generated_dynamics_or_rigid_body_where_they_do_not_apply(robot_dir):
+    from fmu_plant.robot_arm import codegen, generated
+    from fmu_plant.robot_arm import rigid_body as rb
+    from fmu_plant.robot_arm.urdf import load_urdf
+    base = load_urdf(UR5_URDF)
+    namespace = {}
+    exec(compile(codegen.generate(base, "ur5.urdf"), "<generated>", "exec"), namespace)
+    code = namespace["STRUCTURE"], namespace["forward_dynamics"], namespace["mass_matrix_and_bias"]
+    q, dq = [0.31, -1.17, 1.03, -1.41, -1.52, 0.07], [0.5, -0.3, 0.2, 0.9, -0.4, 0.6]
+    reals = {**{f"q_start[{i}]": x for i, x in enumerate(q, 1)}, **{f"dq_start[{i}]": x for i, x in enumerate(dq, 1)}}
+    tau = [f for f in rb.friction_torque(base, dq)]
+    generated_ddq = generated.bind(base, code)[0](q, dq, tau)
+    generic_ddq = rb.forward_dynamics(base, q, dq, tau)
+    assert generated_ddq != generic_ddq              # they differ in the last bits here: the test can tell
+    assert ur5_arm_ddq(robot_dir, reals) == generated_ddq
+    # a body's mass set to 0 zeroes its inertia: another structure, so rigid_body's algorithm
+    massless = rb.with_parameters(base, masses=[None, None, None, 0.0, None, None])
+    assert generated.bind(massless, code) is None
+    assert ur5_arm_ddq(robot_dir, {**reals, "mass[4]": 0.0}) == rb.forward_dynamics(
+        massless, q, dq, [f for f in rb.friction_torque(massless, dq)])
+
+
+def test_a_diverging_arm_says_so(robot_dir):
+    arm = Instance(str(robot_dir / "UR5_Arm.fmu"))
+    assert arm.initialize() == OK
+    assert arm.set_real({f"tau[{i}]": 1e300 for i in range(1, 7)}) == OK
+    assert arm.status("fmi2DoStep", 0.0, 1e-3, 1) == ERROR
+    assert any("the closed loop diverged in the step from t = 0.0" in text for _, text in arm.messages), arm.messages
+    arm.free()

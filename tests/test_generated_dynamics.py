@@ -38,20 +38,24 @@ def test_generated_dynamics_match_pinocchio_and_the_generic_algorithms(name):
         assert all(matrix[i][j] == matrix[j][i] for i in range(model.n) for j in range(model.n))
 
 
+def assert_agrees_with_rigid_body(bound, model, seed, count):
+    """The bound generated functions give rigid_body's forward dynamics, M and bias of ``model``."""
+    forward, both = bound
+    for q, dq, _, tau in states(model, np.random.default_rng(seed), count=count):
+        q, dq, tau = list(q), list(dq), list(tau)
+        assert relative_error(forward(q, dq, tau), rb.forward_dynamics(model, q, dq, tau)) <= AGREEMENT
+        matrix, bias = both(q, dq)
+        reference_matrix, reference_bias = rb.mass_matrix_and_bias(model, q, dq)
+        assert relative_error(matrix, reference_matrix) <= AGREEMENT
+        assert relative_error(bias, reference_bias) <= AGREEMENT
+
+
 def test_parameters_are_arguments_not_folded():
     _, model = robot("ur5")
     code = compiled(model)
     changed = rb.with_parameters(model, masses=[2.0, None, 9.0, None, 0.5, None], armature=[0.3] * 6,
                                  gravity=(1.0, -2.0, -9.0))
-    forward, both = generated.bind(changed, code)          # the same code, the new parameters
-    rng = np.random.default_rng(8)
-    for q, dq, _, tau in states(changed, rng, count=10):
-        q, dq, tau = list(q), list(dq), list(tau)
-        assert relative_error(forward(q, dq, tau), rb.forward_dynamics(changed, q, dq, tau)) <= AGREEMENT
-        matrix, bias = both(q, dq)
-        reference_matrix, reference_bias = rb.mass_matrix_and_bias(changed, q, dq)
-        assert relative_error(matrix, reference_matrix) <= AGREEMENT
-        assert relative_error(bias, reference_bias) <= AGREEMENT
+    assert_agrees_with_rigid_body(generated.bind(changed, code), changed, 8, 10)   # the same code, new parameters
 
 
 def test_code_of_another_structure_is_not_bound():
@@ -240,15 +244,7 @@ def test_code_is_bound_only_to_a_model_it_computes_right(change):
     changed = _changed(ur5.to_dict(), GEOMETRY_CHANGES[change])
     bound = generated.bind(changed, compiled(ur5))
     if bound is not None:
-        forward, both = bound
-        rng = np.random.default_rng(10)
-        for q, dq, _, tau in states(changed, rng, count=3):
-            q, dq, tau = list(q), list(dq), list(tau)
-            assert relative_error(forward(q, dq, tau), rb.forward_dynamics(changed, q, dq, tau)) <= AGREEMENT
-            matrix, bias = both(q, dq)
-            reference_matrix, reference_bias = rb.mass_matrix_and_bias(changed, q, dq)
-            assert relative_error(matrix, reference_matrix) <= AGREEMENT
-            assert relative_error(bias, reference_bias) <= AGREEMENT
+        assert_agrees_with_rigid_body(bound, changed, 10, 3)
     # and the structure tells them apart (the check is not merely a comparison that always fails)
     assert generated.structure(changed) != generated.structure(ur5)
 

@@ -76,9 +76,20 @@ def gain_space(variables, values, gains):
             if not (low < high) or low < v_low or high > v_high or (open_low and low == v_low) or \
                     (open_high and high == v_high):
                 raise TuneError(f"--gain {name}={low}:{high}: the range must be LOW < HIGH within {valid}")
-        start = min(max(values[name], low), high)
-        space.append((name, low, high, start))
+        space.append((name, low, high, _inside(values[name], low, high)))
     return space
+
+
+def _inside(x, low, high):
+    """``x`` clipped to [low, high] such that scipy's scaling of it, ``(x - mid) * (1 / width) + 0.5``, lies in
+    [0, 1] too: a start on a bound can round outside, and differential_evolution then refuses it."""
+    x = min(max(x, low), high)
+    mid, reciprocal = 0.5 * (low + high), 1.0 / abs(high - low)
+    while (x - mid) * reciprocal + 0.5 < 0.0:
+        x = math.nextafter(x, high)
+    while (x - mid) * reciprocal + 0.5 > 1.0:
+        x = math.nextafter(x, low)
+    return x
 
 
 def _key(x):

@@ -101,3 +101,16 @@ def test_the_cost_of_infeasible_and_failed_runs():
     assert cost(row, 1e-3, [50.0, 20.0]) == INFEASIBLE + 10.0
     assert cost({"error": "diverged"}, 1e-3, [50.0, 50.0]) == FAILED
     assert json.loads(json.dumps(FAILED)) == FAILED
+
+
+@pytest.mark.parametrize("low, high", [(0.1, 20.0), (0.02, 2.0), (1e-9, 1.0), (-3.0, 7.3)])
+def test_a_start_on_a_bound_is_a_start_scipy_takes(low, high):
+    # scipy scales x0 as (x - mid) * (1 / width) + 0.5; a start equal to a bound can round to just below 0
+    from scipy.optimize import differential_evolution
+
+    from ansftsmc.tune import gain_space
+    variables = {"g": ("(-inf, inf)", "")}
+    for start in (low, high, low - 1.0, high + 1.0):
+        [(_, _, _, x0)] = gain_space(variables, {"g": start}, {"g": (low, high)})
+        assert low <= x0 <= high and abs(x0 - min(max(start, low), high)) <= 4 * np.spacing(high - low)
+        differential_evolution(lambda x: 0.0, [(low, high)], x0=[x0], maxiter=1, popsize=2, seed=0)

@@ -10,7 +10,7 @@ written in floating point) are taken as exact. See docs/robots.md ("Generated dy
 import math
 
 from fmu_plant.robot_arm import rigid_body
-from fmu_plant.robot_arm.generated import parameter_names, snap, structure
+from fmu_plant.robot_arm.generated import local_entries, parameter_names, snap, structure
 
 
 class _Trace:
@@ -175,8 +175,12 @@ class _Symbolic:
             inertia = tuple(next(names) if x != 0.0 else 0.0 for x in entry[18:24])
             kin.append((p, prismatic, *geometry, mass, *com, *inertia, entry[24]))
         self._kin = tuple(kin)
+        self._joint_frames = tuple(e[:14] for e in kin)
         self._armature = tuple(next(names) for _ in range(model.n))
         self._neg_gravity = (0.0, 0.0, 0.0) + tuple(next(names) for _ in range(3))
+        # the bodies' inertias about their own origins: derived parameters (generated.parameter_values)
+        self._local = tuple((e[14],) + tuple(next(names) if used else 0.0 for used in local_entries(entry))
+                            for e, entry in zip(kin, model._kin))
 
 
 def _traced(model, function):
@@ -194,14 +198,13 @@ def _traced(model, function):
 def _forward_dynamics(model, trace):
     n = model.n
     q, dq, tau = ([trace.variable(f"{v}{i}") for i in range(n)] for v in ("q", "dq", "tau"))
-    trace.section("kinematics: motion subspaces and body inertias in base coordinates")
-    motion, inertia = rigid_body._kinematics(model, q)
-    trace.section("articulated-body algorithm, pass 1: velocities, bias accelerations and forces")
-    bias_acc, art, art_bias = rigid_body._aba_velocities(model, motion, inertia, dq)
-    trace.section("pass 2, leaves to root: articulated inertias")
-    gain, pivot, drive = rigid_body._aba_articulated(model, motion, bias_acc, art, art_bias, tau)
+    trace.section("articulated-body algorithm in body coordinates, pass 1: joint transforms, velocities,"
+                  " bias accelerations and forces")
+    frames, bias_acc, art, art_bias = rigid_body._local_velocities(model, q, dq)
+    trace.section("pass 2, leaves to root: articulated inertias, carried into each parent's frame")
+    gain, pivot, drive = rigid_body._local_articulated(model, frames, bias_acc, art, art_bias, tau)
     trace.section("pass 3, root to leaves: accelerations")
-    return ("q", "dq", "tau"), rigid_body._aba_accelerations(model, motion, bias_acc, gain, pivot, drive)
+    return ("q", "dq", "tau"), rigid_body._local_accelerations(model, frames, bias_acc, gain, pivot, drive)
 
 
 def _mass_matrix_and_bias(model, trace):

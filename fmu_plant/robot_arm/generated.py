@@ -21,23 +21,45 @@ def structure(model):
                   tuple(x != 0.0 for x in e[18:24]), e[24]) for e in model._kin)
 
 
+def local_entries(entry):
+    """Which entries of a body's inertia about its own frame's origin (rigid_body._local_inertia:
+    ``h = m c`` and ``J`` about the origin, 3 + 6) are not zero for every mass and inertia of its
+    structure; ``entry`` is the body's entry of ``model._kin``."""
+    c = [x != 0.0 for x in entry[15:18]]
+    i = [x != 0.0 for x in entry[18:24]]
+    return (c[0], c[1], c[2], i[0] or c[1] or c[2], i[1] or (c[0] and c[1]), i[2] or (c[0] and c[2]),
+            i[3] or c[0] or c[2], i[4] or (c[1] and c[2]), i[5] or c[0] or c[1])
+
+
 def parameter_names(model):
     """The names of the generated functions' parameters ``p``: per body its mass and non-zero inertia
-    entries, then each joint's armature, then minus gravity."""
+    entries, then each joint's armature, then minus gravity, then (derived, for the body-frame
+    algorithm) per body its non-zero entries of ``h = m c`` and of its inertia ``J`` about its frame's
+    origin."""
     names = []
     for i, e in enumerate(model._kin):
         names.append(f"m{i}")
         names.extend(f"I{i}{axes}" for axes, x in zip(_INERTIA, e[18:24]) if x != 0.0)
-    return names + [f"arm{i}" for i in range(model.n)] + ["ngx", "ngy", "ngz"]
+    names += [f"arm{i}" for i in range(model.n)] + ["ngx", "ngy", "ngz"]
+    for i, e in enumerate(model._kin):
+        names.extend(name for name, used in zip(_local_names(i), local_entries(e)) if used)
+    return names
+
+
+def _local_names(i):
+    return (f"h{i}x", f"h{i}y", f"h{i}z") + tuple(f"J{i}{axes}" for axes in _INERTIA)
 
 
 def parameter_values(model):
-    """``p`` for ``model``, in the order of :func:`parameter_names`."""
+    """``p`` for ``model``, in the order of :func:`parameter_names` (computed once, when bound)."""
     values = []
     for e in model._kin:
         values.append(e[14])
         values.extend(x for x in e[18:24] if x != 0.0)
-    return tuple(values) + tuple(model._armature) + tuple(model._neg_gravity[3:])
+    values += list(model._armature) + list(model._neg_gravity[3:])
+    for e, local in zip(model._kin, model._local):
+        values.extend(x for x, used in zip(local[1:], local_entries(e)) if used)
+    return tuple(values)
 
 
 def bind(model, generated):

@@ -252,6 +252,8 @@ class RobotModel:
                         ibar[0][0], ibar[0][1], ibar[0][2], ibar[1][1], ibar[1][2], ibar[2][2],
                         any(x != 0.0 for row in ibar for x in row)))
         self._kin = tuple(kin)
+        self._joint_frames = tuple(e[:14] for e in kin)
+        self._local = tuple(_local_inertia(e[14], *e[15:24]) for e in kin)
         self._parents = self.parents
         self._armature = self.armature
         self._neg_gravity = (0.0, 0.0, 0.0, -self.gravity[0], -self.gravity[1], -self.gravity[2])
@@ -740,6 +742,304 @@ def _aba_accelerations(model, motion, bias_acc, gain, pivot, drive):
     return ddq
 
 
+# --------------------------------------------------------------------------------------------
+# The articulated body algorithm in body coordinates (Featherstone 2008, Table 7.1)
+#
+# Each body's quantities in its own frame at its own origin (the joint frame moved by the joint, its
+# z the joint axis): the motion subspace is a constant unit vector (z angular, or z linear for a
+# prismatic joint), the body's inertia is constant (``model._local``), and the parent-to-child
+# transform is the joint's constant frame (rotation E, translation t in the parent's frame) times a
+# rotation about z by q (or a translation along z by q).  The same Plucker conventions as above.
+
+def _local_inertia(m, cx, cy, cz, ixx, ixy, ixz, iyy, iyz, izz):
+    """A body's inertia ``(m, h, J)`` about its frame's origin, ``h = m c``, from its mass, centre of mass
+    and inertia about the centre of mass (``ixx .. izz``), all in the body's frame."""
+    hx = m * cx
+    hy = m * cy
+    hz = m * cz
+    return (m, hx, hy, hz, ixx + hy * cy + hz * cz, ixy - hx * cy, ixz - hx * cz, iyy + hx * cx + hz * cz,
+            iyz - hy * cz, izz + hx * cx + hy * cy)
+
+
+def _local_velocities(model, q, dq):
+    """Body-frame ABA pass 1, root to leaves: each joint's transform (its body's axes R and origin o in
+    its parent's frame), the bodies' velocities, velocity-product accelerations, rigid-body inertias and
+    bias forces; returns ``(frames, bias_acc, art, art_bias)``."""
+    n = model.n
+    frames = [None] * n
+    velocity = [None] * n
+    bias_acc = [None] * n
+    art = [None] * n
+    art_bias = [None] * n
+    cos, sin = math.cos, math.sin
+    i = 0
+    for (p, prismatic, e00, e01, e02, e10, e11, e12, e20, e21, e22, tx, ty, tz) in model._joint_frames:
+        qi = q[i]
+        qd = dq[i]
+        if prismatic:
+            r00, r01, r10, r11, r20, r21 = e00, e01, e10, e11, e20, e21
+            ox = tx + qi * e02
+            oy = ty + qi * e12
+            oz = tz + qi * e22
+        else:
+            c = cos(qi)
+            s = sin(qi)
+            r00 = c * e00 + s * e01
+            r01 = c * e01 - s * e00
+            r10 = c * e10 + s * e11
+            r11 = c * e11 - s * e10
+            r20 = c * e20 + s * e21
+            r21 = c * e21 - s * e20
+            ox, oy, oz = tx, ty, tz
+        frames[i] = (r00, r01, e02, r10, r11, e12, r20, r21, e22, ox, oy, oz)
+        if p < 0:
+            w0 = w1 = w2 = u0 = u1 = u2 = 0.0
+        else:
+            # the parent's velocity at this body's origin, in this body's axes
+            v0, v1, v2, v3, v4, v5 = velocity[p]
+            l0 = v3 + v1 * oz - v2 * oy
+            l1 = v4 + v2 * ox - v0 * oz
+            l2 = v5 + v0 * oy - v1 * ox
+            w0 = r00 * v0 + r10 * v1 + r20 * v2
+            w1 = r01 * v0 + r11 * v1 + r21 * v2
+            w2 = e02 * v0 + e12 * v1 + e22 * v2
+            u0 = r00 * l0 + r10 * l1 + r20 * l2
+            u1 = r01 * l0 + r11 * l1 + r21 * l2
+            u2 = e02 * l0 + e12 * l1 + e22 * l2
+            # c = v x (S q'), S q' along z
+            if prismatic:
+                bias_acc[i] = (0.0, 0.0, 0.0, w1 * qd, -(w0 * qd), 0.0)
+            else:
+                bias_acc[i] = (w1 * qd, -(w0 * qd), 0.0, u1 * qd, -(u0 * qd), 0.0)
+        if prismatic:
+            u2 = u2 + qd
+        else:
+            w2 = w2 + qd
+        velocity[i] = (w0, w1, w2, u0, u1, u2)
+        m, hx, hy, hz, jxx, jxy, jxz, jyy, jyz, jzz = model._local[i]
+        k0 = jxx * w0 + jxy * w1 + jxz * w2 + hy * u2 - hz * u1
+        k1 = jxy * w0 + jyy * w1 + jyz * w2 + hz * u0 - hx * u2
+        k2 = jxz * w0 + jyz * w1 + jzz * w2 + hx * u1 - hy * u0
+        k3 = m * u0 - hy * w2 + hz * w1
+        k4 = m * u1 - hz * w0 + hx * w2
+        k5 = m * u2 - hx * w1 + hy * w0
+        art_bias[i] = (w1 * k2 - w2 * k1 + u1 * k5 - u2 * k4, w2 * k0 - w0 * k2 + u2 * k3 - u0 * k5,
+                       w0 * k1 - w1 * k0 + u0 * k4 - u1 * k3, w1 * k5 - w2 * k4, w2 * k3 - w0 * k5,
+                       w0 * k4 - w1 * k3)
+        art[i] = (jxx, jxy, jxz, jyy, jyz, jzz, 0.0, -hz, hy, hz, 0.0, -hx, -hy, hx, 0.0, m, 0.0, 0.0, m, 0.0, m)
+        i += 1
+    return frames, bias_acc, art, art_bias
+
+
+def _local_articulated(model, frames, bias_acc, art, art_bias, tau):
+    """Body-frame ABA pass 2, leaves to root: articulated inertias and bias forces, each carried into its
+    parent's frame (``art``, ``art_bias`` are updated in place); returns ``(gain, pivot, drive)``: U, D, u."""
+    n = model.n
+    par = model._parents
+    arm = model._armature
+    gain = [None] * n
+    pivot = [0.0] * n
+    drive = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        (A00, A01, A02, A11, A12, A22, B00, B01, B02, B10, B11, B12, B20, B21, B22,
+         C00, C01, C02, C11, C12, C22) = art[i]
+        p0, p1, p2, p3, p4, p5 = art_bias[i]
+        if model._joint_frames[i][1]:        # prismatic: S = (0, 0, 0, 0, 0, 1)
+            U0, U1, U2, U3, U4, U5 = B02, B12, B22, C02, C12, C22
+            D = C22 + arm[i]
+            u = tau[i] - p5
+        else:                                # revolute: S = (0, 0, 1, 0, 0, 0)
+            U0, U1, U2, U3, U4, U5 = A02, A12, A22, B20, B21, B22
+            D = A22 + arm[i]
+            u = tau[i] - p2
+        if not D > 0.0:
+            if D != D or D == math.inf:   # from a state or torque too large to compute with
+                raise OverflowError(f"forward_dynamics: joint {model.joint_names[i]!r}: articulated inertia {D!r}")
+            raise ValueError(f"forward_dynamics: joint {model.joint_names[i]!r} has articulated inertia {D!r}:"
+                             " it moves no mass or inertia and has no armature, so M(q) is singular")
+        gain[i] = (U0, U1, U2, U3, U4, U5)
+        pivot[i] = D
+        drive[i] = u
+        p = par[i]
+        if p < 0:
+            continue
+        r = 1.0 / D
+        W0 = U0 * r
+        W1 = U1 * r
+        W2 = U2 * r
+        W3 = U3 * r
+        W4 = U4 * r
+        W5 = U5 * r
+        A00 -= W0 * U0
+        A01 -= W0 * U1
+        A02 -= W0 * U2
+        A11 -= W1 * U1
+        A12 -= W1 * U2
+        A22 -= W2 * U2
+        B00 -= W0 * U3
+        B01 -= W0 * U4
+        B02 -= W0 * U5
+        B10 -= W1 * U3
+        B11 -= W1 * U4
+        B12 -= W1 * U5
+        B20 -= W2 * U3
+        B21 -= W2 * U4
+        B22 -= W2 * U5
+        C00 -= W3 * U3
+        C01 -= W3 * U4
+        C02 -= W3 * U5
+        C11 -= W4 * U4
+        C12 -= W4 * U5
+        C22 -= W5 * U5
+        c0, c1, c2, c3, c4, c5 = bias_acc[i]
+        # the articulated bias force p + I^a c + U u / D, in this body's frame
+        f0 = p0 + A00 * c0 + A01 * c1 + A02 * c2 + B00 * c3 + B01 * c4 + B02 * c5 + W0 * u
+        f1 = p1 + A01 * c0 + A11 * c1 + A12 * c2 + B10 * c3 + B11 * c4 + B12 * c5 + W1 * u
+        f2 = p2 + A02 * c0 + A12 * c1 + A22 * c2 + B20 * c3 + B21 * c4 + B22 * c5 + W2 * u
+        f3 = p3 + B00 * c0 + B10 * c1 + B20 * c2 + C00 * c3 + C01 * c4 + C02 * c5 + W3 * u
+        f4 = p4 + B01 * c0 + B11 * c1 + B21 * c2 + C01 * c3 + C11 * c4 + C12 * c5 + W4 * u
+        f5 = p5 + B02 * c0 + B12 * c1 + B22 * c2 + C02 * c3 + C12 * c4 + C22 * c5 + W5 * u
+        r00, r01, r02, r10, r11, r12, r20, r21, r22, ox, oy, oz = frames[i]
+        # into the parent's axes (R X R^T of each block), still about this body's origin
+        a00 = r00 * A00 + r01 * A01 + r02 * A02
+        a01 = r00 * A01 + r01 * A11 + r02 * A12
+        a02 = r00 * A02 + r01 * A12 + r02 * A22
+        a10 = r10 * A00 + r11 * A01 + r12 * A02
+        a11 = r10 * A01 + r11 * A11 + r12 * A12
+        a12 = r10 * A02 + r11 * A12 + r12 * A22
+        a20 = r20 * A00 + r21 * A01 + r22 * A02
+        a21 = r20 * A01 + r21 * A11 + r22 * A12
+        a22 = r20 * A02 + r21 * A12 + r22 * A22
+        A00 = a00 * r00 + a01 * r01 + a02 * r02
+        A01 = a00 * r10 + a01 * r11 + a02 * r12
+        A02 = a00 * r20 + a01 * r21 + a02 * r22
+        A11 = a10 * r10 + a11 * r11 + a12 * r12
+        A12 = a10 * r20 + a11 * r21 + a12 * r22
+        A22 = a20 * r20 + a21 * r21 + a22 * r22
+        b00 = r00 * B00 + r01 * B10 + r02 * B20
+        b01 = r00 * B01 + r01 * B11 + r02 * B21
+        b02 = r00 * B02 + r01 * B12 + r02 * B22
+        b10 = r10 * B00 + r11 * B10 + r12 * B20
+        b11 = r10 * B01 + r11 * B11 + r12 * B21
+        b12 = r10 * B02 + r11 * B12 + r12 * B22
+        b20 = r20 * B00 + r21 * B10 + r22 * B20
+        b21 = r20 * B01 + r21 * B11 + r22 * B21
+        b22 = r20 * B02 + r21 * B12 + r22 * B22
+        B00 = b00 * r00 + b01 * r01 + b02 * r02
+        B01 = b00 * r10 + b01 * r11 + b02 * r12
+        B02 = b00 * r20 + b01 * r21 + b02 * r22
+        B10 = b10 * r00 + b11 * r01 + b12 * r02
+        B11 = b10 * r10 + b11 * r11 + b12 * r12
+        B12 = b10 * r20 + b11 * r21 + b12 * r22
+        B20 = b20 * r00 + b21 * r01 + b22 * r02
+        B21 = b20 * r10 + b21 * r11 + b22 * r12
+        B22 = b20 * r20 + b21 * r21 + b22 * r22
+        d00 = r00 * C00 + r01 * C01 + r02 * C02
+        d01 = r00 * C01 + r01 * C11 + r02 * C12
+        d02 = r00 * C02 + r01 * C12 + r02 * C22
+        d10 = r10 * C00 + r11 * C01 + r12 * C02
+        d11 = r10 * C01 + r11 * C11 + r12 * C12
+        d12 = r10 * C02 + r11 * C12 + r12 * C22
+        d20 = r20 * C00 + r21 * C01 + r22 * C02
+        d21 = r20 * C01 + r21 * C11 + r22 * C12
+        d22 = r20 * C02 + r21 * C12 + r22 * C22
+        C00 = d00 * r00 + d01 * r01 + d02 * r02
+        C01 = d00 * r10 + d01 * r11 + d02 * r12
+        C02 = d00 * r20 + d01 * r21 + d02 * r22
+        C11 = d10 * r10 + d11 * r11 + d12 * r12
+        C12 = d10 * r20 + d11 * r21 + d12 * r22
+        C22 = d20 * r20 + d21 * r21 + d22 * r22
+        n0 = r00 * f0 + r01 * f1 + r02 * f2
+        n1 = r10 * f0 + r11 * f1 + r12 * f2
+        n2 = r20 * f0 + r21 * f1 + r22 * f2
+        f0, f1, f2 = (r00 * f3 + r01 * f4 + r02 * f5, r10 * f3 + r11 * f4 + r12 * f5,
+                      r20 * f3 + r21 * f4 + r22 * f5)
+        # about the parent's origin (this origin at o): F X T with F = [1 ox; 0 1], T = F^T;
+        # K = ox C, B' = B + K, A' = A - Y - Y^T with Y = (B + K / 2) ox, n' = n + o x f
+        k00 = oy * C02 - oz * C01
+        k01 = oy * C12 - oz * C11
+        k02 = oy * C22 - oz * C12
+        k10 = oz * C00 - ox * C02
+        k11 = oz * C01 - ox * C12
+        k12 = oz * C02 - ox * C22
+        k20 = ox * C01 - oy * C00
+        k21 = ox * C11 - oy * C01
+        k22 = ox * C12 - oy * C02
+        g00 = B00 + 0.5 * k00
+        g01 = B01 + 0.5 * k01
+        g02 = B02 + 0.5 * k02
+        g10 = B10 + 0.5 * k10
+        g11 = B11 + 0.5 * k11
+        g12 = B12 + 0.5 * k12
+        g20 = B20 + 0.5 * k20
+        g21 = B21 + 0.5 * k21
+        g22 = B22 + 0.5 * k22
+        y00 = g01 * oz - g02 * oy
+        y01 = g02 * ox - g00 * oz
+        y02 = g00 * oy - g01 * ox
+        y10 = g11 * oz - g12 * oy
+        y11 = g12 * ox - g10 * oz
+        y12 = g10 * oy - g11 * ox
+        y20 = g21 * oz - g22 * oy
+        y21 = g22 * ox - g20 * oz
+        y22 = g20 * oy - g21 * ox
+        x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11, x12, x13, x14, x15, x16, x17, x18, x19, x20 = art[p]
+        art[p] = (x0 + (A00 - (y00 + y00)), x1 + (A01 - (y01 + y10)), x2 + (A02 - (y02 + y20)),
+                  x3 + (A11 - (y11 + y11)), x4 + (A12 - (y12 + y21)), x5 + (A22 - (y22 + y22)),
+                  x6 + (B00 + k00), x7 + (B01 + k01), x8 + (B02 + k02), x9 + (B10 + k10), x10 + (B11 + k11),
+                  x11 + (B12 + k12), x12 + (B20 + k20), x13 + (B21 + k21), x14 + (B22 + k22),
+                  x15 + C00, x16 + C01, x17 + C02, x18 + C11, x19 + C12, x20 + C22)
+        y0, y1, y2, y3, y4, y5 = art_bias[p]
+        art_bias[p] = (y0 + (n0 + (oy * f2 - oz * f1)), y1 + (n1 + (oz * f0 - ox * f2)),
+                       y2 + (n2 + (ox * f1 - oy * f0)), y3 + f0, y4 + f1, y5 + f2)
+    return gain, pivot, drive
+
+
+def _local_accelerations(model, frames, bias_acc, gain, pivot, drive):
+    """Body-frame ABA pass 3, root to leaves (the base accelerates against gravity): the joint
+    accelerations."""
+    n = model.n
+    par = model._parents
+    accel = [None] * n
+    ddq = [0.0] * n
+    for i in range(n):
+        p = par[i]
+        v0, v1, v2, v3, v4, v5 = model._neg_gravity if p < 0 else accel[p]
+        r00, r01, r02, r10, r11, r12, r20, r21, r22, ox, oy, oz = frames[i]
+        # the parent's acceleration at this body's origin, in this body's axes
+        l0 = v3 + v1 * oz - v2 * oy
+        l1 = v4 + v2 * ox - v0 * oz
+        l2 = v5 + v0 * oy - v1 * ox
+        a0 = r00 * v0 + r10 * v1 + r20 * v2
+        a1 = r01 * v0 + r11 * v1 + r21 * v2
+        a2 = r02 * v0 + r12 * v1 + r22 * v2
+        a3 = r00 * l0 + r10 * l1 + r20 * l2
+        a4 = r01 * l0 + r11 * l1 + r21 * l2
+        a5 = r02 * l0 + r12 * l1 + r22 * l2
+        if p >= 0:
+            c0, c1, c2, c3, c4, c5 = bias_acc[i]
+            a0 += c0
+            a1 += c1
+            a2 += c2
+            a3 += c3
+            a4 += c4
+            a5 += c5
+        U0, U1, U2, U3, U4, U5 = gain[i]
+        x = (drive[i] - (U0 * a0 + U1 * a1 + U2 * a2 + U3 * a3 + U4 * a4 + U5 * a5)) / pivot[i]
+        ddq[i] = x
+        if model._joint_frames[i][1]:
+            a5 += x
+        else:
+            a2 += x
+        accel[i] = (a0, a1, a2, a3, a4, a5)
+    return ddq
+
+
+def _local_forward_dynamics(model, q, dq, tau):
+    """:func:`forward_dynamics` by the body-frame articulated body algorithm (no checks of lengths)."""
+    frames, bias_acc, art, art_bias = _local_velocities(model, q, dq)
+    gain, pivot, drive = _local_articulated(model, frames, bias_acc, art, art_bias, tau)
+    return _local_accelerations(model, frames, bias_acc, gain, pivot, drive)
 
 
 def friction_torque(model, dq):

@@ -249,6 +249,9 @@ def _function(name, doc, model, builder):
             lines.append(f"    # {sections.pop(0)[1]}")
         if node.kind == "var":
             names[id(node)] = node.args[0]
+            if id(node) in trace.checks:     # a checked parameter (a joint moving nothing: D = armature)
+                lines.append(f"    if not {names[id(node)]} > {trace.checks[id(node)]!r}:")
+                lines.append("        return None   # M(q) singular or the state too large: rigid_body says which")
             continue
         if id(node) not in live:
             continue

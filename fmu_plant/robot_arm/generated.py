@@ -66,7 +66,7 @@ def bind(model, generated):
     """``(forward_dynamics(q, dq, tau), mass_matrix_and_bias(q, dq))`` of the generated code
     ``generated = (STRUCTURE, forward_dynamics, mass_matrix_and_bias)`` for ``model``, or None when it
     was generated for another structure (then use rigid_body's). A singular M(q) or a state too large
-    to compute with raises rigid_body's error."""
+    to compute with (a non-finite q'') raises rigid_body's error."""
     shape, forward, both = generated
     if structure(model) != shape:
         return None
@@ -74,7 +74,11 @@ def bind(model, generated):
 
     def forward_dynamics(q, dq, tau):
         ddq = forward(q, dq, tau, p)
-        return ddq if ddq is not None else rigid_body.forward_dynamics(model, q, dq, tau)
+        # a non-finite result (the body-frame algorithm's pivots need not see a non-finite q) is
+        # also left to rigid_body, which says what went wrong
+        if ddq is not None and sum(ddq) * 0.0 == 0.0:
+            return ddq
+        return rigid_body.forward_dynamics(model, q, dq, tau)
 
     def mass_matrix_and_bias(q, dq):
         return both(q, dq, p)

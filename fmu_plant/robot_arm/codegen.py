@@ -176,6 +176,7 @@ class _Symbolic:
             kin.append((p, prismatic, *geometry, mass, *com, *inertia, entry[24]))
         self._kin = tuple(kin)
         self._joint_frames = tuple(e[:14] for e in kin)
+        self._joint_angles = tuple(rigid_body._frame_angles(*e[2:11]) for e in kin)
         self._armature = tuple(next(names) for _ in range(model.n))
         self._neg_gravity = (0.0, 0.0, 0.0) + tuple(next(names) for _ in range(3))
         # the bodies' inertias about their own origins: derived parameters (generated.parameter_values)
@@ -200,11 +201,11 @@ def _forward_dynamics(model, trace):
     q, dq, tau = ([trace.variable(f"{v}{i}") for i in range(n)] for v in ("q", "dq", "tau"))
     trace.section("articulated-body algorithm in body coordinates, pass 1: joint transforms, velocities,"
                   " bias accelerations and forces")
-    frames, bias_acc, art, art_bias = rigid_body._local_velocities(model, q, dq)
+    steps, bias_acc, art, art_bias = rigid_body._local_velocities(model, q, dq)
     trace.section("pass 2, leaves to root: articulated inertias, carried into each parent's frame")
-    gain, pivot, drive = rigid_body._local_articulated(model, frames, bias_acc, art, art_bias, tau)
+    gain, pivot, drive = rigid_body._local_articulated(model, steps, bias_acc, art, art_bias, tau)
     trace.section("pass 3, root to leaves: accelerations")
-    return ("q", "dq", "tau"), rigid_body._local_accelerations(model, frames, bias_acc, gain, pivot, drive)
+    return ("q", "dq", "tau"), rigid_body._local_accelerations(model, steps, bias_acc, gain, pivot, drive)
 
 
 def _mass_matrix_and_bias(model, trace):

@@ -254,6 +254,7 @@ class RobotModel:
         self._kin = tuple(kin)
         self._joint_frames = tuple(e[:14] for e in kin)
         self._local = tuple(_local_inertia(e[14], *e[15:24]) for e in kin)
+        self._joint_angles = tuple(_frame_angles(*e[2:11]) for e in kin)
         self._parents = self.parents
         self._armature = self.armature
         self._neg_gravity = (0.0, 0.0, 0.0, -self.gravity[0], -self.gravity[1], -self.gravity[2])
@@ -747,9 +748,20 @@ def _aba_accelerations(model, motion, bias_acc, gain, pivot, drive):
 #
 # Each body's quantities in its own frame at its own origin (the joint frame moved by the joint, its
 # z the joint axis): the motion subspace is a constant unit vector (z angular, or z linear for a
-# prismatic joint), the body's inertia is constant (``model._local``), and the parent-to-child
-# transform is the joint's constant frame (rotation E, translation t in the parent's frame) times a
-# rotation about z by q (or a translation along z by q).  The same Plucker conventions as above.
+# prismatic joint), the body's inertia is constant (``model._local``), and the transform from the
+# child's frame to the parent's is a short chain of steps (:func:`_joint_steps`): plane rotations
+# about a coordinate axis (the joint's, by q, and the constant ones of the joint's frame E = Rz(a)
+# Rx(alpha) Rz(b)) and shifts of the origin.  The same Plucker conventions as above.
+
+_EXACT = 1e-15      # a rotation's cosine or sine within this of 0 or +-1 is taken as exact
+
+
+def _exact(x):
+    for value in (0.0, 1.0, -1.0):
+        if abs(x - value) <= _EXACT:
+            return value
+    return x
+
 
 def _local_inertia(m, cx, cy, cz, ixx, ixy, ixz, iyy, iyz, izz):
     """A body's inertia ``(m, h, J)`` about its frame's origin, ``h = m c``, from its mass, centre of mass
@@ -761,51 +773,206 @@ def _local_inertia(m, cx, cy, cz, ixx, ixy, ixz, iyy, iyz, izz):
             iyz - hy * cz, izz + hx * cx + hy * cy)
 
 
+def _frame_angles(e00, e01, e02, e10, e11, e12, e20, e21, e22):
+    """A joint frame's rotation E as ``((ca, sa), (calpha, salpha), b)`` with E = Rz(a) Rx(alpha) Rz(b)
+    (cosines and sines of a and alpha, the angle b), or None where that does not give E back to 1e-15."""
+    r = math.hypot(e20, e21)
+    if r == 0.0:                       # E = Rz(a) Rx(0 or pi)
+        ca, sa, cal, sal, b = e00, e10, e22, 0.0, 0.0
+    else:
+        sal = math.copysign(r, e21 if e21 != 0.0 else e20)      # b within (-pi/2, pi/2]
+        cal = e22
+        b = math.atan2(e20 / sal, e21 / sal)
+        ca, sa = -e12 / sal, e02 / sal
+        norm = math.hypot(ca, sa)
+        ca, sa = ca / norm, sa / norm
+    ca, sa, cal, sal = _exact(ca), _exact(sa), _exact(cal), _exact(sal)
+    cb, sb = math.cos(b), math.sin(b)
+    rz_a = ((ca, -sa, 0.0), (sa, ca, 0.0), (0.0, 0.0, 1.0))
+    rx = ((1.0, 0.0, 0.0), (0.0, cal, -sal), (0.0, sal, cal))
+    rz_b = ((cb, -sb, 0.0), (sb, cb, 0.0), (0.0, 0.0, 1.0))
+    product = _mat3_mul(_mat3_mul(rz_a, rx), rz_b)
+    e = ((e00, e01, e02), (e10, e11, e12), (e20, e21, e22))
+    if max(abs(product[i][j] - e[i][j]) for i in range(3) for j in range(3)) > 1e-15:
+        return None
+    return (ca, sa), (cal, sal), b
+
+
+def _joint_steps(model, q):
+    """Per joint, the steps from its body's frame to its parent's, in order: ``(0, i, j, c, s)`` a
+    rotation by (c, s) in the plane of axes i, j (x_i' = c x_i - s x_j, x_j' = s x_i + c x_j), ``(1, E)``
+    a rotation by a 3 x 3 E, ``(2, ox, oy, oz)`` a shift of the origin to o (in the current axes)."""
+    cos, sin = math.cos, math.sin
+    steps = []
+    for (p, prismatic, e00, e01, e02, e10, e11, e12, e20, e21, e22, tx, ty, tz), angles, qi in zip(
+            model._joint_frames, model._joint_angles, q):
+        chain = []
+        if angles is None:
+            if prismatic:
+                chain.append((2, 0.0, 0.0, qi))
+            else:
+                chain.append((0, 0, 1, cos(qi), sin(qi)))
+            chain.append((1, (e00, e01, e02, e10, e11, e12, e20, e21, e22)))
+        else:
+            (ca, sa), (cal, sal), b = angles
+            if prismatic:
+                chain.append((2, 0.0, 0.0, qi))
+                if b != 0.0:
+                    chain.append((0, 0, 1, _exact(cos(b)), _exact(sin(b))))
+            else:
+                angle = qi + b if b != 0.0 else qi
+                chain.append((0, 0, 1, cos(angle), sin(angle)))
+            if not (cal == 1.0 and sal == 0.0):
+                chain.append((0, 1, 2, cal, sal))
+            if not (ca == 1.0 and sa == 0.0):
+                chain.append((0, 0, 1, ca, sa))
+        if tx != 0.0 or ty != 0.0 or tz != 0.0:
+            chain.append((2, tx, ty, tz))
+        steps.append(tuple(chain))
+    return steps
+
+
+def _exact_pair(c, s):
+    return isinstance(c, float) and isinstance(s, float) and c in (0.0, 1.0, -1.0) and s in (0.0, 1.0, -1.0)
+
+
+def _motion_to_child(steps, w, u):
+    """A motion vector (angular w, linear u: lists, changed in place) from the parent's frame into the
+    child's: the steps undone, last first."""
+    for step in reversed(steps):
+        kind = step[0]
+        if kind == 2:
+            _, ox, oy, oz = step
+            u[0] = u[0] + (w[1] * oz - w[2] * oy)
+            u[1] = u[1] + (w[2] * ox - w[0] * oz)
+            u[2] = u[2] + (w[0] * oy - w[1] * ox)
+        elif kind == 0:
+            _, i, j, c, s = step
+            for v in (w, u):
+                vi, vj = v[i], v[j]
+                v[i] = c * vi + s * vj
+                v[j] = c * vj - s * vi
+        else:
+            e = step[1]
+            for v in (w, u):
+                v0, v1, v2 = v
+                v[0] = e[0] * v0 + e[3] * v1 + e[6] * v2
+                v[1] = e[1] * v0 + e[4] * v1 + e[7] * v2
+                v[2] = e[2] * v0 + e[5] * v1 + e[8] * v2
+
+
+def _turn(m, i, j, c, s, symmetric):
+    """R m R^T for a 3 x 3 list ``m`` (in place), R the rotation by (c, s) in the plane of axes i, j."""
+    k = 3 - i - j
+    if _exact_pair(c, s):       # a quarter or half turn: entries move (the trace folds the products)
+        rows = [None] * 3
+        rows[k] = list(m[k])
+        rows[i] = [c * m[i][l] - s * m[j][l] for l in range(3)]
+        rows[j] = [s * m[i][l] + c * m[j][l] for l in range(3)]
+        for row in rows:
+            ri, rj = row[i], row[j]
+            row[i] = c * ri - s * rj
+            row[j] = s * ri + c * rj
+        for l in range(3):
+            m[l][:] = rows[l]
+        return
+    ss = s * s
+    cs = c * s
+    h = 0.0 if m[i][i] is m[j][j] else m[i][i] - m[j][j]       # (m 1 of a rigid body: the same value)
+    sigma = m[i][j] + m[i][j] if symmetric else m[i][j] + m[j][i]
+    e = h * ss + sigma * cs
+    g = h * cs - sigma * ss
+    mii = m[i][i] - e
+    mjj = m[j][j] + e
+    mij = m[i][j] + g
+    mji = mij if symmetric else m[j][i] + g
+    mik = c * m[i][k] - s * m[j][k]
+    mjk = s * m[i][k] + c * m[j][k]
+    if symmetric:
+        mki, mkj = mik, mjk
+    else:
+        mki = c * m[k][i] - s * m[k][j]
+        mkj = s * m[k][i] + c * m[k][j]
+    m[i][i], m[j][j], m[i][j], m[j][i] = mii, mjj, mij, mji
+    m[i][k], m[j][k], m[k][i], m[k][j] = mik, mjk, mki, mkj
+
+
+def _inertia_to_parent(steps, a, b, c, n, f):
+    """An articulated inertia [[a, b], [b^T, c]] (3 x 3 lists) and a force (n, f) from the child's frame
+    into the parent's (in place), step by step."""
+    for step in steps:
+        kind = step[0]
+        if kind == 0:
+            _, i, j, co, si = step
+            _turn(a, i, j, co, si, True)
+            _turn(b, i, j, co, si, False)
+            _turn(c, i, j, co, si, True)
+            for v in (n, f):
+                vi, vj = v[i], v[j]
+                v[i] = co * vi - si * vj
+                v[j] = si * vi + co * vj
+        elif kind == 1:
+            e = step[1]
+            r = ((e[0], e[1], e[2]), (e[3], e[4], e[5]), (e[6], e[7], e[8]))
+            for m in (a, b, c):
+                t = [[r[x][0] * m[0][y] + r[x][1] * m[1][y] + r[x][2] * m[2][y] for y in range(3)] for x in range(3)]
+                for x in range(3):
+                    for y in range(3):
+                        if m is b or y >= x:
+                            m[x][y] = t[x][0] * r[y][0] + t[x][1] * r[y][1] + t[x][2] * r[y][2]
+                    if m is not b:
+                        for y in range(x):
+                            m[x][y] = m[y][x]
+            for v in (n, f):
+                v0, v1, v2 = v
+                v[0] = r[0][0] * v0 + r[0][1] * v1 + r[0][2] * v2
+                v[1] = r[1][0] * v0 + r[1][1] * v1 + r[1][2] * v2
+                v[2] = r[2][0] * v0 + r[2][1] * v1 + r[2][2] * v2
+        else:
+            # the origin to the parent's, this one at o: [[1, ox], [0, 1]] X [[1, 0], [-ox, 1]]:
+            # a - Y - Y^T - K ox, b + K, c with K = ox c, Y = b ox; n + o x f
+            _, ox, oy, oz = step
+            k = [[oy * c[2][l] - oz * c[1][l] for l in range(3)], [oz * c[0][l] - ox * c[2][l] for l in range(3)],
+                 [ox * c[1][l] - oy * c[0][l] for l in range(3)]]
+            y = [[row[1] * oz - row[2] * oy, row[2] * ox - row[0] * oz, row[0] * oy - row[1] * ox] for row in b]
+            z = [[row[1] * oz - row[2] * oy, row[2] * ox - row[0] * oz, row[0] * oy - row[1] * ox] for row in k]
+            for x in range(3):
+                for l in range(x, 3):
+                    a[x][l] = a[x][l] - (y[x][l] + y[l][x]) - z[x][l]
+                for l in range(x):
+                    a[x][l] = a[l][x]
+                for l in range(3):
+                    b[x][l] = b[x][l] + k[x][l]
+            n0, n1, n2 = n
+            n[0] = n0 + (oy * f[2] - oz * f[1])
+            n[1] = n1 + (oz * f[0] - ox * f[2])
+            n[2] = n2 + (ox * f[1] - oy * f[0])
+
+
 def _local_velocities(model, q, dq):
-    """Body-frame ABA pass 1, root to leaves: each joint's transform (its body's axes R and origin o in
-    its parent's frame), the bodies' velocities, velocity-product accelerations, rigid-body inertias and
-    bias forces; returns ``(frames, bias_acc, art, art_bias)``."""
+    """Body-frame ABA pass 1, root to leaves: each joint's steps (:func:`_joint_steps`), the bodies'
+    velocities, velocity-product accelerations, rigid-body inertias and bias forces; returns
+    ``(steps, bias_acc, art, art_bias)``."""
     n = model.n
-    frames = [None] * n
+    par = model._parents
+    steps = _joint_steps(model, q)
     velocity = [None] * n
     bias_acc = [None] * n
     art = [None] * n
     art_bias = [None] * n
-    cos, sin = math.cos, math.sin
-    i = 0
-    for (p, prismatic, e00, e01, e02, e10, e11, e12, e20, e21, e22, tx, ty, tz) in model._joint_frames:
-        qi = q[i]
+    for i in range(n):
+        p = par[i]
+        prismatic = model._joint_frames[i][1]
         qd = dq[i]
-        if prismatic:
-            r00, r01, r10, r11, r20, r21 = e00, e01, e10, e11, e20, e21
-            ox = tx + qi * e02
-            oy = ty + qi * e12
-            oz = tz + qi * e22
-        else:
-            c = cos(qi)
-            s = sin(qi)
-            r00 = c * e00 + s * e01
-            r01 = c * e01 - s * e00
-            r10 = c * e10 + s * e11
-            r11 = c * e11 - s * e10
-            r20 = c * e20 + s * e21
-            r21 = c * e21 - s * e20
-            ox, oy, oz = tx, ty, tz
-        frames[i] = (r00, r01, e02, r10, r11, e12, r20, r21, e22, ox, oy, oz)
         if p < 0:
             w0 = w1 = w2 = u0 = u1 = u2 = 0.0
         else:
             # the parent's velocity at this body's origin, in this body's axes
             v0, v1, v2, v3, v4, v5 = velocity[p]
-            l0 = v3 + v1 * oz - v2 * oy
-            l1 = v4 + v2 * ox - v0 * oz
-            l2 = v5 + v0 * oy - v1 * ox
-            w0 = r00 * v0 + r10 * v1 + r20 * v2
-            w1 = r01 * v0 + r11 * v1 + r21 * v2
-            w2 = e02 * v0 + e12 * v1 + e22 * v2
-            u0 = r00 * l0 + r10 * l1 + r20 * l2
-            u1 = r01 * l0 + r11 * l1 + r21 * l2
-            u2 = e02 * l0 + e12 * l1 + e22 * l2
+            w, u = [v0, v1, v2], [v3, v4, v5]
+            _motion_to_child(steps[i], w, u)
+            w0, w1, w2 = w
+            u0, u1, u2 = u
             # c = v x (S q'), S q' along z
             if prismatic:
                 bias_acc[i] = (0.0, 0.0, 0.0, w1 * qd, -(w0 * qd), 0.0)
@@ -827,11 +994,10 @@ def _local_velocities(model, q, dq):
                        w0 * k1 - w1 * k0 + u0 * k4 - u1 * k3, w1 * k5 - w2 * k4, w2 * k3 - w0 * k5,
                        w0 * k4 - w1 * k3)
         art[i] = (jxx, jxy, jxz, jyy, jyz, jzz, 0.0, -hz, hy, hz, 0.0, -hx, -hy, hx, 0.0, m, 0.0, 0.0, m, 0.0, m)
-        i += 1
-    return frames, bias_acc, art, art_bias
+    return steps, bias_acc, art, art_bias
 
 
-def _local_articulated(model, frames, bias_acc, art, art_bias, tau):
+def _local_articulated(model, steps, bias_acc, art, art_bias, tau):
     """Body-frame ABA pass 2, leaves to root: articulated inertias and bias forces, each carried into its
     parent's frame (``art``, ``art_bias`` are updated in place); returns ``(gain, pivot, drive)``: U, D, u."""
     n = model.n
@@ -893,109 +1059,29 @@ def _local_articulated(model, frames, bias_acc, art, art_bias, tau):
         C22 -= W5 * U5
         c0, c1, c2, c3, c4, c5 = bias_acc[i]
         # the articulated bias force p + I^a c + U u / D, in this body's frame
-        f0 = p0 + A00 * c0 + A01 * c1 + A02 * c2 + B00 * c3 + B01 * c4 + B02 * c5 + W0 * u
-        f1 = p1 + A01 * c0 + A11 * c1 + A12 * c2 + B10 * c3 + B11 * c4 + B12 * c5 + W1 * u
-        f2 = p2 + A02 * c0 + A12 * c1 + A22 * c2 + B20 * c3 + B21 * c4 + B22 * c5 + W2 * u
-        f3 = p3 + B00 * c0 + B10 * c1 + B20 * c2 + C00 * c3 + C01 * c4 + C02 * c5 + W3 * u
-        f4 = p4 + B01 * c0 + B11 * c1 + B21 * c2 + C01 * c3 + C11 * c4 + C12 * c5 + W4 * u
-        f5 = p5 + B02 * c0 + B12 * c1 + B22 * c2 + C02 * c3 + C12 * c4 + C22 * c5 + W5 * u
-        r00, r01, r02, r10, r11, r12, r20, r21, r22, ox, oy, oz = frames[i]
-        # into the parent's axes (R X R^T of each block), still about this body's origin
-        a00 = r00 * A00 + r01 * A01 + r02 * A02
-        a01 = r00 * A01 + r01 * A11 + r02 * A12
-        a02 = r00 * A02 + r01 * A12 + r02 * A22
-        a10 = r10 * A00 + r11 * A01 + r12 * A02
-        a11 = r10 * A01 + r11 * A11 + r12 * A12
-        a12 = r10 * A02 + r11 * A12 + r12 * A22
-        a20 = r20 * A00 + r21 * A01 + r22 * A02
-        a21 = r20 * A01 + r21 * A11 + r22 * A12
-        a22 = r20 * A02 + r21 * A12 + r22 * A22
-        A00 = a00 * r00 + a01 * r01 + a02 * r02
-        A01 = a00 * r10 + a01 * r11 + a02 * r12
-        A02 = a00 * r20 + a01 * r21 + a02 * r22
-        A11 = a10 * r10 + a11 * r11 + a12 * r12
-        A12 = a10 * r20 + a11 * r21 + a12 * r22
-        A22 = a20 * r20 + a21 * r21 + a22 * r22
-        b00 = r00 * B00 + r01 * B10 + r02 * B20
-        b01 = r00 * B01 + r01 * B11 + r02 * B21
-        b02 = r00 * B02 + r01 * B12 + r02 * B22
-        b10 = r10 * B00 + r11 * B10 + r12 * B20
-        b11 = r10 * B01 + r11 * B11 + r12 * B21
-        b12 = r10 * B02 + r11 * B12 + r12 * B22
-        b20 = r20 * B00 + r21 * B10 + r22 * B20
-        b21 = r20 * B01 + r21 * B11 + r22 * B21
-        b22 = r20 * B02 + r21 * B12 + r22 * B22
-        B00 = b00 * r00 + b01 * r01 + b02 * r02
-        B01 = b00 * r10 + b01 * r11 + b02 * r12
-        B02 = b00 * r20 + b01 * r21 + b02 * r22
-        B10 = b10 * r00 + b11 * r01 + b12 * r02
-        B11 = b10 * r10 + b11 * r11 + b12 * r12
-        B12 = b10 * r20 + b11 * r21 + b12 * r22
-        B20 = b20 * r00 + b21 * r01 + b22 * r02
-        B21 = b20 * r10 + b21 * r11 + b22 * r12
-        B22 = b20 * r20 + b21 * r21 + b22 * r22
-        d00 = r00 * C00 + r01 * C01 + r02 * C02
-        d01 = r00 * C01 + r01 * C11 + r02 * C12
-        d02 = r00 * C02 + r01 * C12 + r02 * C22
-        d10 = r10 * C00 + r11 * C01 + r12 * C02
-        d11 = r10 * C01 + r11 * C11 + r12 * C12
-        d12 = r10 * C02 + r11 * C12 + r12 * C22
-        d20 = r20 * C00 + r21 * C01 + r22 * C02
-        d21 = r20 * C01 + r21 * C11 + r22 * C12
-        d22 = r20 * C02 + r21 * C12 + r22 * C22
-        C00 = d00 * r00 + d01 * r01 + d02 * r02
-        C01 = d00 * r10 + d01 * r11 + d02 * r12
-        C02 = d00 * r20 + d01 * r21 + d02 * r22
-        C11 = d10 * r10 + d11 * r11 + d12 * r12
-        C12 = d10 * r20 + d11 * r21 + d12 * r22
-        C22 = d20 * r20 + d21 * r21 + d22 * r22
-        n0 = r00 * f0 + r01 * f1 + r02 * f2
-        n1 = r10 * f0 + r11 * f1 + r12 * f2
-        n2 = r20 * f0 + r21 * f1 + r22 * f2
-        f0, f1, f2 = (r00 * f3 + r01 * f4 + r02 * f5, r10 * f3 + r11 * f4 + r12 * f5,
-                      r20 * f3 + r21 * f4 + r22 * f5)
-        # about the parent's origin (this origin at o): F X T with F = [1 ox; 0 1], T = F^T;
-        # K = ox C, B' = B + K, A' = A - Y - Y^T with Y = (B + K / 2) ox, n' = n + o x f
-        k00 = oy * C02 - oz * C01
-        k01 = oy * C12 - oz * C11
-        k02 = oy * C22 - oz * C12
-        k10 = oz * C00 - ox * C02
-        k11 = oz * C01 - ox * C12
-        k12 = oz * C02 - ox * C22
-        k20 = ox * C01 - oy * C00
-        k21 = ox * C11 - oy * C01
-        k22 = ox * C12 - oy * C02
-        g00 = B00 + 0.5 * k00
-        g01 = B01 + 0.5 * k01
-        g02 = B02 + 0.5 * k02
-        g10 = B10 + 0.5 * k10
-        g11 = B11 + 0.5 * k11
-        g12 = B12 + 0.5 * k12
-        g20 = B20 + 0.5 * k20
-        g21 = B21 + 0.5 * k21
-        g22 = B22 + 0.5 * k22
-        y00 = g01 * oz - g02 * oy
-        y01 = g02 * ox - g00 * oz
-        y02 = g00 * oy - g01 * ox
-        y10 = g11 * oz - g12 * oy
-        y11 = g12 * ox - g10 * oz
-        y12 = g10 * oy - g11 * ox
-        y20 = g21 * oz - g22 * oy
-        y21 = g22 * ox - g20 * oz
-        y22 = g20 * oy - g21 * ox
-        x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11, x12, x13, x14, x15, x16, x17, x18, x19, x20 = art[p]
-        art[p] = (x0 + (A00 - (y00 + y00)), x1 + (A01 - (y01 + y10)), x2 + (A02 - (y02 + y20)),
-                  x3 + (A11 - (y11 + y11)), x4 + (A12 - (y12 + y21)), x5 + (A22 - (y22 + y22)),
-                  x6 + (B00 + k00), x7 + (B01 + k01), x8 + (B02 + k02), x9 + (B10 + k10), x10 + (B11 + k11),
-                  x11 + (B12 + k12), x12 + (B20 + k20), x13 + (B21 + k21), x14 + (B22 + k22),
-                  x15 + C00, x16 + C01, x17 + C02, x18 + C11, x19 + C12, x20 + C22)
-        y0, y1, y2, y3, y4, y5 = art_bias[p]
-        art_bias[p] = (y0 + (n0 + (oy * f2 - oz * f1)), y1 + (n1 + (oz * f0 - ox * f2)),
-                       y2 + (n2 + (ox * f1 - oy * f0)), y3 + f0, y4 + f1, y5 + f2)
+        force_n = [p0 + A00 * c0 + A01 * c1 + A02 * c2 + B00 * c3 + B01 * c4 + B02 * c5 + W0 * u,
+                   p1 + A01 * c0 + A11 * c1 + A12 * c2 + B10 * c3 + B11 * c4 + B12 * c5 + W1 * u,
+                   p2 + A02 * c0 + A12 * c1 + A22 * c2 + B20 * c3 + B21 * c4 + B22 * c5 + W2 * u]
+        force_f = [p3 + B00 * c0 + B10 * c1 + B20 * c2 + C00 * c3 + C01 * c4 + C02 * c5 + W3 * u,
+                   p4 + B01 * c0 + B11 * c1 + B21 * c2 + C01 * c3 + C11 * c4 + C12 * c5 + W4 * u,
+                   p5 + B02 * c0 + B12 * c1 + B22 * c2 + C02 * c3 + C12 * c4 + C22 * c5 + W5 * u]
+        a = [[A00, A01, A02], [A01, A11, A12], [A02, A12, A22]]
+        b = [[B00, B01, B02], [B10, B11, B12], [B20, B21, B22]]
+        c = [[C00, C01, C02], [C01, C11, C12], [C02, C12, C22]]
+        _inertia_to_parent(steps[i], a, b, c, force_n, force_f)
+        x = art[p]
+        art[p] = (x[0] + a[0][0], x[1] + a[0][1], x[2] + a[0][2], x[3] + a[1][1], x[4] + a[1][2], x[5] + a[2][2],
+                  x[6] + b[0][0], x[7] + b[0][1], x[8] + b[0][2], x[9] + b[1][0], x[10] + b[1][1],
+                  x[11] + b[1][2], x[12] + b[2][0], x[13] + b[2][1], x[14] + b[2][2],
+                  x[15] + c[0][0], x[16] + c[0][1], x[17] + c[0][2], x[18] + c[1][1], x[19] + c[1][2],
+                  x[20] + c[2][2])
+        y = art_bias[p]
+        art_bias[p] = (y[0] + force_n[0], y[1] + force_n[1], y[2] + force_n[2],
+                       y[3] + force_f[0], y[4] + force_f[1], y[5] + force_f[2])
     return gain, pivot, drive
 
 
-def _local_accelerations(model, frames, bias_acc, gain, pivot, drive):
+def _local_accelerations(model, steps, bias_acc, gain, pivot, drive):
     """Body-frame ABA pass 3, root to leaves (the base accelerates against gravity): the joint
     accelerations."""
     n = model.n
@@ -1005,17 +1091,11 @@ def _local_accelerations(model, frames, bias_acc, gain, pivot, drive):
     for i in range(n):
         p = par[i]
         v0, v1, v2, v3, v4, v5 = model._neg_gravity if p < 0 else accel[p]
-        r00, r01, r02, r10, r11, r12, r20, r21, r22, ox, oy, oz = frames[i]
         # the parent's acceleration at this body's origin, in this body's axes
-        l0 = v3 + v1 * oz - v2 * oy
-        l1 = v4 + v2 * ox - v0 * oz
-        l2 = v5 + v0 * oy - v1 * ox
-        a0 = r00 * v0 + r10 * v1 + r20 * v2
-        a1 = r01 * v0 + r11 * v1 + r21 * v2
-        a2 = r02 * v0 + r12 * v1 + r22 * v2
-        a3 = r00 * l0 + r10 * l1 + r20 * l2
-        a4 = r01 * l0 + r11 * l1 + r21 * l2
-        a5 = r02 * l0 + r12 * l1 + r22 * l2
+        w, l = [v0, v1, v2], [v3, v4, v5]
+        _motion_to_child(steps[i], w, l)
+        a0, a1, a2 = w
+        a3, a4, a5 = l
         if p >= 0:
             c0, c1, c2, c3, c4, c5 = bias_acc[i]
             a0 += c0
@@ -1037,9 +1117,10 @@ def _local_accelerations(model, frames, bias_acc, gain, pivot, drive):
 
 def _local_forward_dynamics(model, q, dq, tau):
     """:func:`forward_dynamics` by the body-frame articulated body algorithm (no checks of lengths)."""
-    frames, bias_acc, art, art_bias = _local_velocities(model, q, dq)
-    gain, pivot, drive = _local_articulated(model, frames, bias_acc, art, art_bias, tau)
-    return _local_accelerations(model, frames, bias_acc, gain, pivot, drive)
+    steps, bias_acc, art, art_bias = _local_velocities(model, q, dq)
+    gain, pivot, drive = _local_articulated(model, steps, bias_acc, art, art_bias, tau)
+    return _local_accelerations(model, steps, bias_acc, gain, pivot, drive)
+
 
 
 def friction_torque(model, dq):

@@ -219,6 +219,45 @@ def test_algorithms_agree_with_each_other(name):
         assert min(np.linalg.eigvalsh(m)) > 0
 
 
+@pytest.mark.parametrize("name", ROBOTS)
+def test_body_frame_forward_dynamics_matches_pinocchio_and_the_base_frame_algorithm(name):
+    """The articulated body algorithm in the bodies' own frames (what codegen traces) against pinocchio's
+    aba and against forward_dynamics (base coordinates), also with each joint frame's rotation taken
+    as one 3 x 3 matrix (the steps where it is not decomposed), and its singular-inertia error."""
+    import copy
+    text, model = robot(name)
+    ref = Pinocchio(text, model)
+    dense = copy.copy(model)
+    dense._joint_angles = (None,) * model.n
+    rng = np.random.default_rng(11)
+    for q, dq, _, tau in states(model, rng, 20):
+        q, dq, tau = list(q), list(dq), list(tau)
+        ddq = rb._local_forward_dynamics(model, q, dq, tau)
+        assert relative_error(ddq, ref.aba(q, dq, tau)) <= TOLERANCE
+        assert relative_error(ddq, rb.forward_dynamics(model, q, dq, tau)) <= TOLERANCE
+        assert relative_error(rb._local_forward_dynamics(dense, q, dq, tau), ddq) <= TOLERANCE
+    massless = rb.with_parameters(model, masses=[0.0] * model.n, armature=[0.0] * model.n)
+    with pytest.raises(ValueError, match="has articulated inertia 0.0"):
+        rb._local_forward_dynamics(massless, [0.1] * model.n, [0.0] * model.n, [0.0] * model.n)
+
+
+def test_joint_frame_angles_give_the_frame_back():
+    # E = Rz(a) Rx(alpha) Rz(b): to 1e-15 where given, exact for quarter turns (which then fold)
+    rng = np.random.default_rng(12)
+    for _ in range(200):
+        e = random_rotation(rng)
+        angles = rb._frame_angles(*e.flatten())
+        assert angles is not None
+        (ca, sa), (cal, sal), b = angles
+        rz = lambda c, s: np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        rx = np.array([[1.0, 0.0, 0.0], [0.0, cal, -sal], [0.0, sal, cal]])
+        assert np.abs(rz(ca, sa) @ rx @ rz(math.cos(b), math.sin(b)) - e).max() <= 1e-15
+    assert rb._frame_angles(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0) == ((1.0, 0.0), (0.0, 1.0), 0.0)
+    assert rb._frame_angles(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0) == ((1.0, 0.0), (0.0, -1.0), 0.0)
+    c, s = math.cos(0.3), math.sin(0.3)
+    assert rb._frame_angles(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0) == ((c, s), (1.0, 0.0), 0.0)   # about z only
+
+
 def test_gravity_only_at_rest():
     """At q' = 0 the bias is G(q) alone, and it changes sign with gravity."""
     _, model = robot("ur5")

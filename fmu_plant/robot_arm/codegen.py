@@ -4,8 +4,13 @@
 What is folded: the joint frames, axes and centres of mass (no parameter changes them), and every
 structural zero of the inertias (a body's inertia scales with its mass). What stays an argument:
 each body's mass and non-zero inertia entries, the armature and gravity, which are FMU parameters
-(:mod:`fmu_plant.robot_arm.generated` binds them). Frame entries within 1e-15 of 0 or ±1 (cos(pi/2)
-written in floating point) are taken as exact. See docs/robots.md ("Generated dynamics").
+(:mod:`fmu_plant.robot_arm.generated` binds them), and, derived from them once when bound, each body's
+non-zero entries of ``h = m c`` and of its inertia about its own frame's origin. Frame entries within
+1e-15 of 0 or ±1 (cos(pi/2) written in floating point) are taken as exact. Forward dynamics is the
+articulated body algorithm in the bodies' own frames (``rigid_body._local_*``: a revolute joint's
+motion subspace is a constant unit vector there, and a body's inertia is constant), M and the bias
+are the composite rigid body algorithm and recursive Newton-Euler in base coordinates. See
+docs/robots.md ("Generated dynamics").
 """
 import math
 
@@ -292,7 +297,8 @@ def _function(name, doc, model, builder):
 def generate(model, source="a RobotModel"):
     """The module text of ``model``'s generated dynamics (``source``: what the model was read from)."""
     fd, fd_count = _function("forward_dynamics", "q'' from M(q) q'' = tau - C q' - G (the articulated body"
-                             " algorithm); None if M(q) is singular.", model, _forward_dynamics)
+                             " algorithm in body coordinates); None if M(q) is singular.", model,
+                             _forward_dynamics)
     mb, mb_count = _function("mass_matrix_and_bias", "(M(q), C(q, q') q' + G(q)) (composite rigid body algorithm"
                              " and recursive Newton-Euler).", model, _mass_matrix_and_bias)
     return (f"# Dynamics of robot {model.name!r} ({model.n} joints), generated from {source} by\n"

@@ -241,6 +241,30 @@ def test_body_frame_forward_dynamics_matches_pinocchio_and_the_base_frame_algori
         rb._local_forward_dynamics(massless, [0.1] * model.n, [0.0] * model.n, [0.0] * model.n)
 
 
+@pytest.mark.parametrize("name", ROBOTS)
+def test_body_frame_mass_matrix_and_bias_match_pinocchio_and_the_base_frame_algorithms(name):
+    """The composite rigid body algorithm and recursive Newton-Euler in the bodies' own frames (what
+    codegen traces) against pinocchio's crba and nonLinearEffects and against mass_matrix_and_bias
+    (base coordinates), also with each joint frame's rotation as one 3 x 3 matrix."""
+    import copy
+    text, model = robot(name)
+    ref = Pinocchio(text, model)
+    dense = copy.copy(model)
+    dense._joint_angles = (None,) * model.n
+    rng = np.random.default_rng(13)
+    for q, dq, _, _ in states(model, rng, 20):
+        q, dq = list(q), list(dq)
+        matrix, bias = rb._local_mass_matrix_and_bias(model, q, dq)
+        assert relative_error(matrix, ref.mass_matrix(q)) <= TOLERANCE
+        assert relative_error(bias, ref.nle(q, dq)) <= TOLERANCE
+        reference_matrix, reference_bias = rb.mass_matrix_and_bias(model, q, dq)
+        assert relative_error(matrix, reference_matrix) <= TOLERANCE
+        assert relative_error(bias, reference_bias) <= TOLERANCE
+        assert all(matrix[i][j] == matrix[j][i] for i in range(model.n) for j in range(model.n))
+        dense_matrix, dense_bias = rb._local_mass_matrix_and_bias(dense, q, dq)
+        assert relative_error(dense_matrix, matrix) <= TOLERANCE and relative_error(dense_bias, bias) <= TOLERANCE
+
+
 def test_joint_frame_angles_give_the_frame_back():
     # E = Rz(a) Rx(alpha) Rz(b): to 1e-15 where given, exact for quarter turns (which then fold)
     rng = np.random.default_rng(12)

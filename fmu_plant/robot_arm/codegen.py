@@ -9,8 +9,8 @@ non-zero entries of ``h = m c`` and of its inertia about its own frame's origin.
 1e-15 of 0 or ±1 (cos(pi/2) written in floating point) are taken as exact. Forward dynamics is the
 articulated body algorithm in the bodies' own frames (``rigid_body._local_*``: a revolute joint's
 motion subspace is a constant unit vector there, and a body's inertia is constant), M and the bias
-are the composite rigid body algorithm and recursive Newton-Euler in base coordinates. See
-docs/robots.md ("Generated dynamics").
+the composite rigid body algorithm and recursive Newton-Euler in the same frames
+(``rigid_body._local_crba``, ``_local_rnea``). See docs/robots.md ("Generated dynamics").
 """
 import math
 
@@ -216,12 +216,12 @@ def _forward_dynamics(model, trace):
 def _mass_matrix_and_bias(model, trace):
     n = model.n
     q, dq = ([trace.variable(f"{v}{i}") for i in range(n)] for v in ("q", "dq"))
-    trace.section("kinematics: motion subspaces and body inertias in base coordinates")
-    motion, inertia = rigid_body._kinematics(model, q)
-    trace.section("composite rigid body algorithm: M(q)")
-    matrix = rigid_body._crba(model, motion, inertia)
-    trace.section("recursive Newton-Euler with q'' = 0: C(q, q') q' + G(q)")
-    bias = rigid_body._rnea(model, motion, inertia, dq, None)
+    trace.section("joint transforms")
+    steps = rigid_body._joint_steps(model, q)
+    trace.section("composite rigid body algorithm in body coordinates: M(q)")
+    matrix = rigid_body._local_crba(model, steps)
+    trace.section("recursive Newton-Euler in body coordinates with q'' = 0: C(q, q') q' + G(q)")
+    bias = rigid_body._local_rnea(model, steps, dq)
     return ("q", "dq"), ([x for row in matrix for x in row], bias)
 
 
@@ -300,7 +300,7 @@ def generate(model, source="a RobotModel"):
                              " algorithm in body coordinates); None if M(q) is singular.", model,
                              _forward_dynamics)
     mb, mb_count = _function("mass_matrix_and_bias", "(M(q), C(q, q') q' + G(q)) (composite rigid body algorithm"
-                             " and recursive Newton-Euler).", model, _mass_matrix_and_bias)
+                             " and recursive Newton-Euler, in body coordinates).", model, _mass_matrix_and_bias)
     return (f"# Dynamics of robot {model.name!r} ({model.n} joints), generated from {source} by\n"
             "# fmu_plant/robot_arm/codegen.py: the algorithms of rigid_body.py traced with this robot's frames,\n"
             f"# axes, centres of mass and zero inertia entries folded in ({fd_count} operations for forward\n"

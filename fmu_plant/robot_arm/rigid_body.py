@@ -1122,6 +1122,175 @@ def _local_forward_dynamics(model, q, dq, tau):
     return _local_accelerations(model, steps, bias_acc, gain, pivot, drive)
 
 
+def _force_to_parent(steps, n, f):
+    """A force (moment n about this body's origin, force f: lists, changed in place) from the child's
+    frame into the parent's, step by step."""
+    for step in steps:
+        kind = step[0]
+        if kind == 0:
+            _, i, j, co, si = step
+            for v in (n, f):
+                vi, vj = v[i], v[j]
+                v[i] = co * vi - si * vj
+                v[j] = si * vi + co * vj
+        elif kind == 1:
+            e = step[1]
+            for v in (n, f):
+                v0, v1, v2 = v
+                v[0] = e[0] * v0 + e[1] * v1 + e[2] * v2
+                v[1] = e[3] * v0 + e[4] * v1 + e[5] * v2
+                v[2] = e[6] * v0 + e[7] * v1 + e[8] * v2
+        else:
+            _, ox, oy, oz = step
+            n0, n1, n2 = n
+            n[0] = n0 + (oy * f[2] - oz * f[1])
+            n[1] = n1 + (oz * f[0] - ox * f[2])
+            n[2] = n2 + (ox * f[1] - oy * f[0])
+
+
+def _rigid_to_parent(steps, m, h, j):
+    """A rigid body's inertia (mass m, ``h = m c`` and J about this body's origin: lists, changed in
+    place) from the child's frame into the parent's, step by step."""
+    for step in steps:
+        kind = step[0]
+        if kind == 0:
+            _, a, b, co, si = step
+            _turn(j, a, b, co, si, True)
+            ha, hb = h[a], h[b]
+            h[a] = co * ha - si * hb
+            h[b] = si * ha + co * hb
+        elif kind == 1:
+            e = step[1]
+            r = ((e[0], e[1], e[2]), (e[3], e[4], e[5]), (e[6], e[7], e[8]))
+            t = [[r[x][0] * j[0][y] + r[x][1] * j[1][y] + r[x][2] * j[2][y] for y in range(3)] for x in range(3)]
+            for x in range(3):
+                for y in range(x, 3):
+                    j[x][y] = t[x][0] * r[y][0] + t[x][1] * r[y][1] + t[x][2] * r[y][2]
+                for y in range(x):
+                    j[x][y] = j[y][x]
+            h0, h1, h2 = h
+            h[0] = r[0][0] * h0 + r[0][1] * h1 + r[0][2] * h2
+            h[1] = r[1][0] * h0 + r[1][1] * h1 + r[1][2] * h2
+            h[2] = r[2][0] * h0 + r[2][1] * h1 + r[2][2] * h2
+        else:
+            # about the parent's origin, this one at o: J + m (|o|^2 1 - o o^T) + 2 (h.o) 1 - h o^T - o h^T
+            o = step[1:]
+            for x in range(3):
+                others = [h[k] * o[k] for k in range(3) if k != x]
+                j[x][x] = j[x][x] + (m * (o[(x + 1) % 3] * o[(x + 1) % 3] + o[(x + 2) % 3] * o[(x + 2) % 3])
+                                     + 2.0 * (others[0] + others[1]))
+                for y in range(x + 1, 3):
+                    j[x][y] = j[x][y] - (m * (o[x] * o[y]) + (h[x] * o[y] + o[x] * h[y]))
+                    j[y][x] = j[x][y]
+            for x in range(3):
+                h[x] = h[x] + m * o[x]
+
+
+def _local_crba(model, steps):
+    """M(q) by the composite rigid body algorithm in body coordinates (armature on the diagonal)."""
+    n = model.n
+    par = model._parents
+    arm = model._armature
+    composite = [None] * n
+    for i, (m, hx, hy, hz, jxx, jxy, jxz, jyy, jyz, jzz) in enumerate(model._local):
+        composite[i] = [m, [hx, hy, hz], [[jxx, jxy, jxz], [jxy, jyy, jyz], [jxz, jyz, jzz]]]
+    out = [[0.0] * n for _ in range(n)]
+    for i in range(n - 1, -1, -1):
+        m, h, j = composite[i]
+        # F = Ic S, S along z
+        if model._joint_frames[i][1]:
+            moment, force = [h[1], -h[0], 0.0], [0.0, 0.0, m]
+            out[i][i] = m + arm[i]
+        else:
+            moment, force = [j[0][2], j[1][2], j[2][2]], [-h[1], h[0], 0.0]
+            out[i][i] = j[2][2] + arm[i]
+        k = i
+        while par[k] >= 0:
+            _force_to_parent(steps[k], moment, force)
+            k = par[k]
+            x = force[2] if model._joint_frames[k][1] else moment[2]
+            out[i][k] = x
+            out[k][i] = x
+        p = par[i]
+        if p >= 0:
+            _rigid_to_parent(steps[i], m, h, j)
+            a = composite[p]
+            a[0] = a[0] + m
+            a[1] = [a[1][x] + h[x] for x in range(3)]
+            a[2] = [[a[2][x][y] + j[x][y] for y in range(3)] for x in range(3)]
+    return out
+
+
+def _local_rnea(model, steps, dq):
+    """C(q, q') q' + G(q) by recursive Newton-Euler in body coordinates (q'' = 0)."""
+    n = model.n
+    par = model._parents
+    velocity = [None] * n
+    accel = [None] * n
+    moment = [None] * n
+    force = [None] * n
+    for i in range(n):
+        p = par[i]
+        prismatic = model._joint_frames[i][1]
+        qd = dq[i]
+        v0, v1, v2, v3, v4, v5 = (0.0,) * 6 if p < 0 else velocity[p]
+        g0, g1, g2, g3, g4, g5 = model._neg_gravity if p < 0 else accel[p]
+        w, u = [v0, v1, v2], [v3, v4, v5]
+        al, ll = [g0, g1, g2], [g3, g4, g5]
+        _motion_to_child(steps[i], w, u)
+        _motion_to_child(steps[i], al, ll)
+        w0, w1, w2 = w
+        u0, u1, u2 = u
+        a0, a1, a2 = al
+        a3, a4, a5 = ll
+        if p >= 0:     # + v x (S q'), S q' along z
+            if prismatic:
+                a3 = a3 + w1 * qd
+                a4 = a4 - w0 * qd
+            else:
+                a0 = a0 + w1 * qd
+                a1 = a1 - w0 * qd
+                a3 = a3 + u1 * qd
+                a4 = a4 - u0 * qd
+        if prismatic:
+            u2 = u2 + qd
+        else:
+            w2 = w2 + qd
+        velocity[i] = (w0, w1, w2, u0, u1, u2)
+        accel[i] = (a0, a1, a2, a3, a4, a5)
+        m, hx, hy, hz, jxx, jxy, jxz, jyy, jyz, jzz = model._local[i]
+        # k = I v (momentum), f = I a + v x* k
+        k0 = jxx * w0 + jxy * w1 + jxz * w2 + hy * u2 - hz * u1
+        k1 = jxy * w0 + jyy * w1 + jyz * w2 + hz * u0 - hx * u2
+        k2 = jxz * w0 + jyz * w1 + jzz * w2 + hx * u1 - hy * u0
+        k3 = m * u0 - hy * w2 + hz * w1
+        k4 = m * u1 - hz * w0 + hx * w2
+        k5 = m * u2 - hx * w1 + hy * w0
+        moment[i] = [jxx * a0 + jxy * a1 + jxz * a2 + hy * a5 - hz * a4 + w1 * k2 - w2 * k1 + u1 * k5 - u2 * k4,
+                     jxy * a0 + jyy * a1 + jyz * a2 + hz * a3 - hx * a5 + w2 * k0 - w0 * k2 + u2 * k3 - u0 * k5,
+                     jxz * a0 + jyz * a1 + jzz * a2 + hx * a4 - hy * a3 + w0 * k1 - w1 * k0 + u0 * k4 - u1 * k3]
+        force[i] = [m * a3 - hy * a2 + hz * a1 + w1 * k5 - w2 * k4,
+                    m * a4 - hz * a0 + hx * a2 + w2 * k3 - w0 * k5,
+                    m * a5 - hx * a1 + hy * a0 + w0 * k4 - w1 * k3]
+    tau = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        nn, ff = moment[i], force[i]
+        tau[i] = ff[2] if model._joint_frames[i][1] else nn[2]
+        p = par[i]
+        if p >= 0:
+            _force_to_parent(steps[i], nn, ff)
+            np_, fp = moment[p], force[p]
+            moment[p] = [np_[x] + nn[x] for x in range(3)]
+            force[p] = [fp[x] + ff[x] for x in range(3)]
+    return tau
+
+
+def _local_mass_matrix_and_bias(model, q, dq):
+    """:func:`mass_matrix_and_bias` by the body-frame algorithms (no checks of lengths)."""
+    steps = _joint_steps(model, q)
+    return _local_crba(model, steps), _local_rnea(model, steps, dq)
+
+
 
 def friction_torque(model, dq):
     """The joints' friction torque on the arm [N m or N]: ``-damping * q' - friction * sign(q')``,

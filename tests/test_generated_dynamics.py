@@ -38,6 +38,28 @@ def test_generated_dynamics_match_pinocchio_and_the_generic_algorithms(name):
         assert all(matrix[i][j] == matrix[j][i] for i in range(model.n) for j in range(model.n))
 
 
+@pytest.mark.parametrize("name", ["paper", "spatial", "ur5", "random-4-5", "random-7-8"])
+def test_both_forward_dynamics_codegen_chooses_from_match_pinocchio(name):
+    # codegen.generate emits whichever is shorter, the solve by M = L^T D L (so far always, n <= 8) or
+    # the articulated body algorithm; both, compiled, give pinocchio's q'' and give up (None) on a
+    # singular M or a non-finite state
+    text, model = robot(name)
+    reference = Pinocchio(text, model)
+    p = generated.parameter_values(model)
+    for builder in (codegen._forward_dynamics, codegen._forward_dynamics_by_solve):
+        namespace = {}
+        exec(compile("from math import cos, sin\n" + codegen._function("forward_dynamics", "a test", model, builder)[0],
+                     "<generated>", "exec"), namespace)
+        forward = namespace["forward_dynamics"]
+        for q, dq, _, tau in states(model, np.random.default_rng(14), count=10):
+            q, dq, tau = list(q), list(dq), list(tau)
+            assert relative_error(forward(q, dq, tau, p), reference.aba(q, dq, tau)) <= AGREEMENT
+        assert forward([0.1] * model.n, [0.0] * model.n, [0.0] * model.n, (0.0,) * len(p)) is None   # D = 0
+    chosen = codegen.generate(model, "a test")
+    assert "M = L^T D L);" in chosen.split("def forward_dynamics")[1].split("\n")[1]
+    assert codegen._size(model, codegen._forward_dynamics_by_solve) < codegen._size(model, codegen._forward_dynamics)
+
+
 def assert_agrees_with_rigid_body(bound, model, seed, count):
     """The bound generated functions give rigid_body's forward dynamics, M and bias of ``model``."""
     forward, both = bound

@@ -236,9 +236,17 @@ def test_body_frame_forward_dynamics_matches_pinocchio_and_the_base_frame_algori
         assert relative_error(ddq, ref.aba(q, dq, tau)) <= TOLERANCE
         assert relative_error(ddq, rb.forward_dynamics(model, q, dq, tau)) <= TOLERANCE
         assert relative_error(rb._local_forward_dynamics(dense, q, dq, tau), ddq) <= TOLERANCE
+        # and by M q'' = tau - C q' - G, M = L^T D L: its pivots are the articulated inertias
+        assert relative_error(rb._ltdl_forward_dynamics(model, q, dq, tau), ddq) <= TOLERANCE
+        steps, bias_acc, art, art_bias = rb._local_velocities(model, q, dq)
+        _, pivots, _ = rb._local_articulated(model, steps, bias_acc, art, art_bias, tau)
+        factored = rb._local_crba(model, rb._joint_steps(model, q))
+        rb._ltdl_solve(model, factored, tau)
+        assert relative_error([factored[i][i] for i in range(model.n)], pivots) <= TOLERANCE
     massless = rb.with_parameters(model, masses=[0.0] * model.n, armature=[0.0] * model.n)
-    with pytest.raises(ValueError, match="has articulated inertia 0.0"):
-        rb._local_forward_dynamics(massless, [0.1] * model.n, [0.0] * model.n, [0.0] * model.n)
+    for forward in (rb._local_forward_dynamics, rb._ltdl_forward_dynamics):
+        with pytest.raises(ValueError, match="has articulated inertia 0.0"):
+            forward(massless, [0.1] * model.n, [0.0] * model.n, [0.0] * model.n)
 
 
 @pytest.mark.parametrize("name", ROBOTS)

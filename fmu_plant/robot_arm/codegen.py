@@ -213,6 +213,19 @@ def _forward_dynamics(model, trace):
     return ("q", "dq", "tau"), rigid_body._local_accelerations(model, steps, bias_acc, gain, pivot, drive)
 
 
+def _forward_dynamics_by_solve(model, trace):
+    n = model.n
+    q, dq, tau = ([trace.variable(f"{v}{i}") for i in range(n)] for v in ("q", "dq", "tau"))
+    trace.section("joint transforms")
+    steps = rigid_body._joint_steps(model, q)
+    trace.section("composite rigid body algorithm in body coordinates: M(q)")
+    matrix = rigid_body._local_crba(model, steps)
+    trace.section("recursive Newton-Euler in body coordinates with q'' = 0: C(q, q') q' + G(q)")
+    bias = rigid_body._local_rnea(model, steps, dq)
+    trace.section("M q'' = tau - C q' - G by M = L^T D L (no fill-in in the tree's order); D: the articulated inertias")
+    return ("q", "dq", "tau"), rigid_body._ltdl_solve(model, matrix, [t - b for t, b in zip(tau, bias)])
+
+
 def _mass_matrix_and_bias(model, trace):
     n = model.n
     q, dq = ([trace.variable(f"{v}{i}") for i in range(n)] for v in ("q", "dq"))
@@ -223,6 +236,19 @@ def _mass_matrix_and_bias(model, trace):
     trace.section("recursive Newton-Euler in body coordinates with q'' = 0: C(q, q') q' + G(q)")
     bias = rigid_body._local_rnea(model, steps, dq)
     return ("q", "dq"), ([x for row in matrix for x in row], bias)
+
+
+def _size(model, builder):
+    """The number of operations the code of ``builder``'s trace computes (those its outputs need)."""
+    trace, (_, outputs) = _traced(model, builder)
+    flat = list(outputs[0]) + list(outputs[1]) if builder is _mass_matrix_and_bias else list(outputs)
+    live, stack = set(), [x for x in flat if isinstance(x, Expr)]
+    while stack:
+        node = stack.pop()
+        if id(node) not in live:
+            live.add(id(node))
+            stack.extend(a for a in node.args if isinstance(a, Expr))
+    return sum(1 for node in trace.nodes if id(node) in live and node.kind != "var")
 
 
 def _text(x, names):
@@ -296,9 +322,14 @@ def _function(name, doc, model, builder):
 
 def generate(model, source="a RobotModel"):
     """The module text of ``model``'s generated dynamics (``source``: what the model was read from)."""
-    fd, fd_count = _function("forward_dynamics", "q'' from M(q) q'' = tau - C q' - G (the articulated body"
-                             " algorithm in body coordinates); None if M(q) is singular.", model,
-                             _forward_dynamics)
+    # forward dynamics by whichever is shorter for this robot: M and the bias solved by M = L^T D L
+    # (fewer operations for the robots of the tests and the benchmark, n <= 8) or the articulated
+    # body algorithm (O(n)); both check the same pivots, the joints' articulated inertias
+    builders = {_forward_dynamics_by_solve: "M(q) and the bias in body coordinates, M = L^T D L",
+                _forward_dynamics: "the articulated body algorithm in body coordinates"}
+    builder = min(builders, key=lambda b: _size(model, b))
+    fd, fd_count = _function("forward_dynamics", f"q'' from M(q) q'' = tau - C q' - G ({builders[builder]});"
+                             " None if M(q) is singular.", model, builder)
     mb, mb_count = _function("mass_matrix_and_bias", "(M(q), C(q, q') q' + G(q)) (composite rigid body algorithm"
                              " and recursive Newton-Euler, in body coordinates).", model, _mass_matrix_and_bias)
     return (f"# Dynamics of robot {model.name!r} ({model.n} joints), generated from {source} by\n"

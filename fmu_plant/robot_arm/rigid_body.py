@@ -1291,6 +1291,55 @@ def _local_mass_matrix_and_bias(model, q, dq):
     return _local_crba(model, steps), _local_rnea(model, steps, dq)
 
 
+def _ltdl_solve(model, matrix, rhs):
+    """x with M x = rhs by M = L^T D L in the tree's order, which fills in nothing (Featherstone 2008,
+    section 6.5); ``matrix`` is changed in place.  D's entries, the pivots, are the joints' articulated
+    inertias: one not positive raises forward_dynamics' error."""
+    n = model.n
+    par = model._parents
+    h = matrix
+    for k in range(n - 1, -1, -1):
+        d = h[k][k]
+        if not d > 0.0:
+            if d != d or d == math.inf:   # from a state or torque too large to compute with
+                raise OverflowError(f"forward_dynamics: joint {model.joint_names[k]!r}: articulated inertia {d!r}")
+            raise ValueError(f"forward_dynamics: joint {model.joint_names[k]!r} has articulated inertia {d!r}:"
+                             " it moves no mass or inertia and has no armature, so M(q) is singular")
+        r = 1.0 / d
+        i = par[k]
+        while i >= 0:
+            a = h[k][i] * r
+            j = i
+            while j >= 0:
+                h[i][j] = h[i][j] - h[k][j] * a
+                j = par[j]
+            h[k][i] = a
+            i = par[i]
+    x = list(rhs)
+    for i in range(n - 1, -1, -1):        # L^T z = rhs
+        j = par[i]
+        while j >= 0:
+            x[j] = x[j] - h[i][j] * x[i]
+            j = par[j]
+    for i in range(n):                    # D, then L x = z
+        x[i] = x[i] / h[i][i]
+    for i in range(n):
+        j = par[i]
+        while j >= 0:
+            x[i] = x[i] - h[i][j] * x[j]
+            j = par[j]
+    return x
+
+
+def _ltdl_forward_dynamics(model, q, dq, tau):
+    """:func:`forward_dynamics` as M(q)^-1 (tau - C q' - G) by the body-frame algorithms and
+    :func:`_ltdl_solve` (no checks of lengths)."""
+    steps = _joint_steps(model, q)
+    matrix = _local_crba(model, steps)
+    bias = _local_rnea(model, steps, dq)
+    return _ltdl_solve(model, matrix, [t - b for t, b in zip(tau, bias)])
+
+
 
 def friction_torque(model, dq):
     """The joints' friction torque on the arm [N m or N]: ``-damping * q' - friction * sign(q')``,

@@ -273,6 +273,23 @@ def test_body_frame_mass_matrix_and_bias_match_pinocchio_and_the_base_frame_algo
         assert relative_error(dense_matrix, matrix) <= TOLERANCE and relative_error(dense_bias, bias) <= TOLERANCE
 
 
+@pytest.mark.parametrize("name", ["spatial", "random-6-7", "random-7-8"])
+def test_turned_body_frames_take_the_first_childs_turn_out_of_its_transform(name):
+    # rigid_body._body_frames: a body's frame turned about its axis by its first child's a (E = Rz(a)
+    # Rx(alpha) Rz(b)) leaves that child's transform without Rz(a) (or a half turn, which costs nothing:
+    # the decomposition keeps b within (-pi/2, pi/2]); the body-frame algorithms, which
+    # use the turned frames, match pinocchio (the tests above)
+    _, model = robot(name)
+    frames, angles, turns = rb._body_frames(tuple(e[:14] for e in model._kin))
+    assert frames == model._joint_frames and any(turn != 0.0 for turn in turns)
+    firsts = {}
+    for k, p in enumerate(model.parents):
+        firsts.setdefault(p, k)
+    for p, k in firsts.items():
+        if p >= 0 and turns[p] != 0.0:
+            assert angles[k] is not None and angles[k][0] in ((1.0, 0.0), (-1.0, 0.0))   # none or a half turn
+
+
 def test_joint_frame_angles_give_the_frame_back():
     # E = Rz(a) Rx(alpha) Rz(b): to 1e-15 where given, exact for quarter turns (which then fold)
     rng = np.random.default_rng(12)

@@ -180,13 +180,12 @@ class _Symbolic:
             inertia = tuple(next(names) if x != 0.0 else 0.0 for x in entry[18:24])
             kin.append((p, prismatic, *geometry, mass, *com, *inertia, entry[24]))
         self._kin = tuple(kin)
-        self._joint_frames = tuple(e[:14] for e in kin)
-        self._joint_angles = tuple(rigid_body._frame_angles(*e[2:11]) for e in kin)
+        self._joint_frames, self._joint_angles, body_turns = rigid_body._body_frames(tuple(e[:14] for e in kin))
         self._armature = tuple(next(names) for _ in range(model.n))
         self._neg_gravity = (0.0, 0.0, 0.0) + tuple(next(names) for _ in range(3))
         # the bodies' inertias about their own origins: derived parameters (generated.parameter_values)
-        self._local = tuple((e[14],) + tuple(next(names) if used else 0.0 for used in local_entries(entry))
-                            for e, entry in zip(kin, model._kin))
+        self._local = tuple((e[14],) + tuple(next(names) if used else 0.0 for used in local_entries(entry, turn))
+                            for e, entry, turn in zip(kin, model._kin, body_turns))
 
 
 def _traced(model, function):

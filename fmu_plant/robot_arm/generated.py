@@ -21,12 +21,22 @@ def structure(model):
                   tuple(x != 0.0 for x in e[18:24]), e[24]) for e in model._kin)
 
 
-def local_entries(entry):
+def turns(model):
+    """Each body's turn of its frame for the body-frame algorithms (rigid_body._body_frames) from the
+    geometry the generated code folds (snapped)."""
+    return rigid_body._body_frames(tuple((e[0], e[1], *(snap(x) for x in e[2:14])) for e in model._kin))[2]
+
+
+def local_entries(entry, turn):
     """Which entries of a body's inertia about its own frame's origin (rigid_body._local_inertia:
-    ``h = m c`` and ``J`` about the origin, 3 + 6) are not zero for every mass and inertia of its
-    structure; ``entry`` is the body's entry of ``model._kin``."""
+    ``h = m c`` and ``J`` about the origin, 3 + 6), in its frame turned by ``turn``, may be non-zero for
+    some mass and inertia of its structure; ``entry`` is the body's entry of ``model._kin``."""
     c = [x != 0.0 for x in entry[15:18]]
     i = [x != 0.0 for x in entry[18:24]]
+    if turn != 0.0:        # x and y mix
+        c[0] = c[1] = c[0] or c[1]
+        i[0] = i[1] = i[3] = i[0] or i[1] or i[3]
+        i[2] = i[4] = i[2] or i[4]
     return (c[0], c[1], c[2], i[0] or c[1] or c[2], i[1] or (c[0] and c[1]), i[2] or (c[0] and c[2]),
             i[3] or c[0] or c[2], i[4] or (c[1] and c[2]), i[5] or c[0] or c[1])
 
@@ -41,8 +51,8 @@ def parameter_names(model):
         names.append(f"m{i}")
         names.extend(f"I{i}{axes}" for axes, x in zip(_INERTIA, e[18:24]) if x != 0.0)
     names += [f"arm{i}" for i in range(model.n)] + ["ngx", "ngy", "ngz"]
-    for i, e in enumerate(model._kin):
-        names.extend(name for name, used in zip(_local_names(i), local_entries(e)) if used)
+    for i, (e, turn) in enumerate(zip(model._kin, turns(model))):
+        names.extend(name for name, used in zip(_local_names(i), local_entries(e, turn)) if used)
     return names
 
 
@@ -57,8 +67,9 @@ def parameter_values(model):
         values.append(e[14])
         values.extend(x for x in e[18:24] if x != 0.0)
     values += list(model._armature) + list(model._neg_gravity[3:])
-    for e, local in zip(model._kin, model._local):
-        values.extend(x for x, used in zip(local[1:], local_entries(e)) if used)
+    for e, turn in zip(model._kin, turns(model)):
+        local = rigid_body._local_inertia(e[14], *rigid_body._turned_body(e[15:24], turn))
+        values.extend(x for x, used in zip(local[1:], local_entries(e, turn)) if used)
     return tuple(values)
 
 

@@ -252,9 +252,8 @@ class RobotModel:
                         ibar[0][0], ibar[0][1], ibar[0][2], ibar[1][1], ibar[1][2], ibar[2][2],
                         any(x != 0.0 for row in ibar for x in row)))
         self._kin = tuple(kin)
-        self._joint_frames = tuple(e[:14] for e in kin)
-        self._local = tuple(_local_inertia(e[14], *e[15:24]) for e in kin)
-        self._joint_angles = tuple(_frame_angles(*e[2:11]) for e in kin)
+        self._joint_frames, self._joint_angles, turns = _body_frames(tuple(e[:14] for e in kin))
+        self._local = tuple(_local_inertia(e[14], *_turned_body(e[15:24], turn)) for e, turn in zip(kin, turns))
         self._parents = self.parents
         self._armature = self.armature
         self._neg_gravity = (0.0, 0.0, 0.0, -self.gravity[0], -self.gravity[1], -self.gravity[2])
@@ -796,6 +795,52 @@ def _frame_angles(e00, e01, e02, e10, e11, e12, e20, e21, e22):
     if max(abs(product[i][j] - e[i][j]) for i in range(3) for j in range(3)) > 1e-15:
         return None
     return (ca, sa), (cal, sal), b
+
+
+def _body_frames(frames):
+    """For the body-frame algorithms: ``(joint frames, their _frame_angles, turns)`` from the joint
+    frames ``(parent, prismatic, E (9), t (3))``.  Each body's frame is turned about its joint's axis
+    by the angle a of its first child's E = Rz(a) Rx(alpha) Rz(b) (its turn; 0 without such a child,
+    or where a is a quarter turn), which takes that Rz(a) out of the child's transform: the frames
+    become Rz(-turn of the parent) E Rz(turn), Rz(-turn of the parent) t; q is unchanged."""
+    turns = [0.0] * len(frames)
+    first = set()
+    for e in frames:
+        p = e[0]
+        if p >= 0 and p not in first:
+            first.add(p)
+            angles = _frame_angles(*e[2:11])
+            if angles is not None and not _exact_pair(*angles[0]):
+                turns[p] = math.atan2(angles[0][1], angles[0][0])
+    turned = []
+    for (p, prismatic, e00, e01, e02, e10, e11, e12, e20, e21, e22, tx, ty, tz), turn in zip(frames, turns):
+        e = ((e00, e01, e02), (e10, e11, e12), (e20, e21, e22))
+        t = (tx, ty, tz)
+        parent_turn = turns[p] if p >= 0 else 0.0
+        if parent_turn != 0.0:
+            c, s = math.cos(parent_turn), math.sin(parent_turn)
+            back = ((c, s, 0.0), (-s, c, 0.0), (0.0, 0.0, 1.0))
+            e = _mat3_mul(back, e)
+            t = _mat3_vec(back, t)
+        if turn != 0.0:
+            c, s = math.cos(turn), math.sin(turn)
+            e = _mat3_mul(e, ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
+        turned.append((p, prismatic, *(_exact(x) for row in e for x in row), *t))
+    turned = tuple(turned)
+    return turned, tuple(_frame_angles(*e[2:11]) for e in turned), tuple(turns)
+
+
+def _turned_body(body, turn):
+    """A body's centre of mass and inertia about it ``(cx, cy, cz, ixx, ixy, ixz, iyy, iyz, izz)`` in its
+    frame turned by ``turn`` about z (:func:`_body_frames`)."""
+    if turn == 0.0:
+        return tuple(body)
+    cx, cy, cz, ixx, ixy, ixz, iyy, iyz, izz = body
+    c, s = math.cos(turn), math.sin(turn)
+    back = ((c, s, 0.0), (-s, c, 0.0), (0.0, 0.0, 1.0))
+    com = _mat3_vec(back, (cx, cy, cz))
+    inertia = _mat3_mul(_mat3_mul(back, ((ixx, ixy, ixz), (ixy, iyy, iyz), (ixz, iyz, izz))), _mat3_t(back))
+    return (*com, inertia[0][0], inertia[0][1], inertia[0][2], inertia[1][1], inertia[1][2], inertia[2][2])
 
 
 def _joint_steps(model, q):

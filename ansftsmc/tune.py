@@ -3,7 +3,7 @@ differential evolution (seeded), each generation's candidates run in parallel on
 
 The cost of a run (docs/sweeps.md, "Tuning"): ``J = sum_i int_{t_s}^{T} |e_i| dt + w sum_i TV(tau_i)``
 [rad s + w N m]; a run whose torque exceeds the controller's ``tau_max`` costs ``INFEASIBLE`` plus the
-excess, a run that fails ``FAILED``. Every evaluated candidate is appended to ``evaluations.jsonl``:
+excess, a run that fails ``FAILED`` plus the time it did not run. Every evaluated candidate is appended to ``evaluations.jsonl``:
 a rerun of the same search (same seed) finds its candidates there and runs only the others.
 """
 import json
@@ -34,10 +34,13 @@ def tuning_evaluation(result, settle):
     return row, None
 
 
-def cost(row, weight, tau_max):
+def cost(row, weight, tau_max, stop_time):
     """``J`` of a run's row (see the module docstring)."""
     if row.get("error") or not math.isfinite(row.get("iae_after", math.nan)):
-        return FAILED
+        # the longer a failing run lasted, the lower its cost: the search climbs out of a region where
+        # every candidate diverges instead of finding all alike and stopping
+        failed_at = row.get("failed_at")
+        return FAILED + (stop_time - failed_at if failed_at is not None else stop_time)
     excess = sum(max(0.0, row[f"max_tau[{i}]"] - limit) for i, limit in enumerate(tau_max, start=1))
     if excess > 0.0:
         return INFEASIBLE + excess
@@ -85,10 +88,12 @@ def _inside(x, low, high):
     [0, 1] too: a start on a bound can round outside, and differential_evolution then refuses it."""
     x = min(max(x, low), high)
     mid, reciprocal = 0.5 * (low + high), 1.0 / abs(high - low)
-    while (x - mid) * reciprocal + 0.5 < 0.0:
-        x = math.nextafter(x, high)
-    while (x - mid) * reciprocal + 0.5 > 1.0:
-        x = math.nextafter(x, low)
+    for outside, towards in ((lambda y: (y - mid) * reciprocal + 0.5 < 0.0, high),
+                             (lambda y: (y - mid) * reciprocal + 0.5 > 1.0, low)):
+        step = math.ulp(mid)      # the rounding is of the order of mid's last bit, not x's
+        while outside(x):
+            x = x + step if towards > x else x - step
+            step *= 2.0
     return x
 
 
@@ -155,7 +160,7 @@ def tune(system, space, out, *, stop_time, step_size, master, settle, weight, ta
                             workers=0, client=client)
             for x, row in zip(missing, rows):
                 clean = {k: v for k, v in row.items() if k not in names and k != "run"}
-                journal.add(x, generation[0], cost(row, weight, tau_max), clean)
+                journal.add(x, generation[0], cost(row, weight, tau_max, stop_time), clean)
         generation[0] += 1
         if progress is not None:
             progress(min(len(journal.entries), total), total)
@@ -178,8 +183,9 @@ def tune(system, space, out, *, stop_time, step_size, master, settle, weight, ta
 def start_cost(history, space):
     """The cost of the gains the search started from (the scenario's, clipped to the ranges)."""
     start = np.array([start for *_, start in space])     # the search scales it into [0, 1] and back:
-    return next((entry["cost"] for entry in history      # the same up to rounding
-                 if np.allclose(entry["x"], start, rtol=1e-12, atol=0.0)), math.nan)
+    width = np.array([high - low for _, low, high, _ in space])    # the same up to rounding of that scale
+    return next((entry["cost"] for entry in history
+                 if np.all(np.abs(np.asarray(entry["x"]) - start) <= 1e-12 * width)), math.nan)
 
 
 def write_results(out, scenario, best, best_cost, history, space):

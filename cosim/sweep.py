@@ -113,13 +113,16 @@ def study_runs(vary=(), grid=(), samples=1, seed=0):
 def run_one(simulation, index, values, evaluate, settings):
     """Run sample ``index`` with parameter ``values``; return ``(row, series)``.
 
-    ``row``: ``run``, the values, ``error`` ("" or the message) and ``evaluate(result)``'s row;
+    ``row``: ``run``, the values, ``error`` ("" or the message) and ``evaluate(result)``'s row, or for a
+    run an FMU failed ``failed_at``, the start of the failed step [s] (None: in initialisation);
     ``series`` its second item.  Any failure of the sample (:class:`CosimError`, a bad parameter,
     an exception of the master or of ``evaluate``) is its row's error, and nothing else's.
     """
     try:
         result = simulation.run(parameters=nest(values), **settings)
-    except (CosimError, SystemDescriptionError) as exc:
+    except CosimError as exc:
+        return {**failed_row(index, values, str(exc)), "failed_at": exc.time}, None
+    except SystemDescriptionError as exc:
         return failed_row(index, values, str(exc)), None
     except Exception as exc:
         return failed_row(index, values, f"the co-simulation failed: {type(exc).__name__}: {exc}"), None

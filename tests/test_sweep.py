@@ -152,3 +152,18 @@ def test_a_serial_study_resumed_from_its_journal_equals_one_run_at_once(fmu_dir,
     write_samples(whole[0], tmp_path / "a.csv", ["controller.a", "plant.m2"])
     write_samples(resumed[0], tmp_path / "b.csv", ["controller.a", "plant.m2"])
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+
+
+def test_a_run_an_fmu_fails_says_when(fmu_dir):
+    # failed_at: the start of the step that failed, None when the FMUs refused to start (ansftsmc tune
+    # ranks failed candidates by it)
+    from cosim.master import Simulation
+    with Simulation(paper_system(fmu_dir)) as simulation:
+        row, series = run_one(simulation, 7, {"plant.max_internal_step": 1e-9}, tracking_evaluation,
+                              {"stop_time": 1.0, "step_size": 1e-3, "start_time": 0.25})
+        assert row["failed_at"] == 0.25 and "RK4 sub-steps" in row["error"] and series is None
+        row, _ = run_one(simulation, 8, {"controller.a": 0.9}, tracking_evaluation,
+                         {"stop_time": 1.0, "step_size": 1e-3})
+        assert row["failed_at"] is None and "out of range" in row["error"]
+        row, _ = run_one(simulation, 9, {}, tracking_evaluation, {"stop_time": 0.01, "step_size": 1e-3})
+        assert not row["error"] and "failed_at" not in row

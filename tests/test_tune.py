@@ -1,6 +1,7 @@
 """``ansftsmc tune``: a seeded differential evolution of a controller's gains on the sweep machinery, the
 best gains written as a scenario that ``ansftsmc run`` takes; its cost recomputed here with numpy."""
 import json
+import math
 import subprocess
 import sys
 
@@ -97,13 +98,18 @@ def test_what_cannot_be_searched_is_said(fmu_dir, tmp_path, arguments, message):
 def test_the_cost_of_infeasible_and_failed_runs():
     from ansftsmc.tune import FAILED, INFEASIBLE, cost
     row = {"iae_after": 0.5, "tv": 1e3, "max_tau[1]": 10.0, "max_tau[2]": 30.0}
-    assert cost(row, 1e-3, [50.0, 50.0]) == 0.5 + 1.0
-    assert cost(row, 1e-3, [50.0, 20.0]) == INFEASIBLE + 10.0
-    assert cost({"error": "diverged"}, 1e-3, [50.0, 50.0]) == FAILED
-    assert json.loads(json.dumps(FAILED)) == FAILED
+    assert cost(row, 1e-3, [50.0, 50.0], 6.0) == 0.5 + 1.0
+    assert cost(row, 1e-3, [50.0, 20.0], 6.0) == INFEASIBLE + 10.0
+    # a failed run costs more than any that ran, and the less the sooner it failed
+    assert cost({"error": "diverged", "failed_at": 0.25}, 1e-3, [50.0, 50.0], 6.0) == FAILED + 5.75
+    assert cost({"error": "refused", "failed_at": None}, 1e-3, [50.0, 50.0], 6.0) == FAILED + 6.0
+    assert cost({"error": "the evaluation failed"}, 1e-3, [50.0, 50.0], 6.0) == FAILED + 6.0
+    assert cost({**row, "iae_after": math.nan}, 1e-3, [50.0, 50.0], 6.0) == FAILED + 6.0
+    assert FAILED > INFEASIBLE + 1e8 and json.loads(json.dumps(FAILED)) == FAILED
 
 
-@pytest.mark.parametrize("low, high", [(0.1, 20.0), (0.02, 2.0), (1e-9, 1.0), (-3.0, 7.3)])
+@pytest.mark.parametrize("low, high", [(0.1, 20.0), (0.02, 2.0), (1e-9, 1.0), (-3.0, 7.3),
+                                       (4.096103570980731e-11, 17.265083563455317)])   # a million ulps of low
 def test_a_start_on_a_bound_is_a_start_scipy_takes(low, high):
     # scipy scales x0 as (x - mid) * (1 / width) + 0.5; a start equal to a bound can round to just below 0
     from scipy.optimize import differential_evolution
@@ -114,3 +120,18 @@ def test_a_start_on_a_bound_is_a_start_scipy_takes(low, high):
         [(_, _, _, x0)] = gain_space(variables, {"g": start}, {"g": (low, high)})
         assert low <= x0 <= high and abs(x0 - min(max(start, low), high)) <= 4 * np.spacing(high - low)
         differential_evolution(lambda x: 0.0, [(low, high)], x0=[x0], maxiter=1, popsize=2, seed=0)
+
+
+def test_the_start_is_found_in_the_history_after_scipys_scaling():
+    # differential_evolution keeps x0 scaled into [0, 1] and scales it back: 1e-9 comes back as 1e-9 plus
+    # rounding of the order of the range's width, which a relative comparison missed (it printed nan)
+    from ansftsmc.tune import gain_space, start_cost
+    space = gain_space({"r": ("(0.0, inf)", ""), "b": ("[0.0, inf)", "")}, {"r": 1e-9, "b": 2.0},
+                       {"r": (1e-9, 1.0), "b": (0.0, 2.0)})
+    mid, width = np.array([0.5 * (s[1] + s[2]) for s in space]), np.array([s[2] - s[1] for s in space])
+    start = np.array([s[3] for s in space])
+    back = mid + ((start - mid) * (1.0 / width) + 0.5 - 0.5) * width       # scipy's round trip
+    assert abs(back[0] - start[0]) > 1e-12 * start[0]                     # 2.7e-8 relative
+    history = [{"x": list(start + 0.3 * width), "cost": 1.0}, {"x": list(back), "cost": 2.0}]
+    assert start_cost(history, space) == 2.0
+    assert math.isnan(start_cost(history[:1], space))

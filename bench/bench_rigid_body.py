@@ -165,38 +165,91 @@ def main():
     law_and_loop()
 
 
-def law_and_loop():
-    """The n-joint laws per call on the UR5, and its shipped closed loop (all five FMUs) per macro step."""
-    import tempfile
+def _loop_system(prefix, fmu_dir, n):
+    """Trajectory -> ANSFTSMC -> Arm of a robot built as ``prefix``: every joint connected, a 1 rad move."""
+    from cosim import System
+    connections = []
+    for i in range(1, n + 1):
+        connections += [(f"reference.{x}[{i}]", f"controller.{x}[{i}]") for x in ("q_ref", "dq_ref", "ddq_ref")]
+        connections += [(f"plant.{x}[{i}]", f"controller.{x}[{i}]") for x in ("q", "dq")]
+        connections.append((f"controller.tau[{i}]", f"plant.tau[{i}]"))
+    return System(components={name: str(Path(fmu_dir) / f"{prefix}_{model}.fmu") for name, model in
+                              (("reference", "Trajectory"), ("controller", "ANSFTSMC"), ("plant", "Arm"))},
+                  connections=connections, order=["controller", "plant", "reference"],
+                  parameters={"reference": {f"q_goal[{i}]": 1.0 for i in range(1, n + 1)},
+                              "controller": {"mass_scale": 0.8}})
+
+
+def _per_step(system, parameters=None, seconds=2.0, repeats=3):
+    """Best of ``repeats`` runs of ``seconds`` at h = 1 ms, in us per macro step: the FMUs unpacked and
+    instantiated once before (``Simulation``), so this is the loop alone."""
     import time
+
+    from cosim.master import Simulation
+    with Simulation(system) as simulation:
+        simulation.run(stop_time=0.1, step_size=1e-3, parameters=parameters)     # warm-up: imports, caches
+        best = math.inf
+        for _ in range(repeats):
+            start = time.perf_counter()
+            simulation.run(stop_time=seconds, step_size=1e-3, parameters=parameters)
+            best = min(best, time.perf_counter() - start)
+    return 1e6 * best / (seconds / 1e-3)
+
+
+def law_and_loop():
+    """The n-joint laws per call on the UR5; the UR5's shipped closed loop and a 7-joint chain's per macro
+    step, and where the UR5's step goes."""
+    import tempfile
 
     from ansftsmc.paper import load
     from ansftsmc.robots import ROBOT_DIR, build_robot
-    from cosim import simulate
     from fmu_controller.ansftsmc import law as ansftsmc
     from fmu_controller.nsftsmc import law as nsftsmc
     from fmu_controller.nstsmc import law as nstsmc
+    from fmu_trajectory.joint_trajectory.reference import joint_reference
 
     model = load_urdf(ROBOT_DIR / "ur5.urdf")
     q, dq = [0.3 + 0.1 * k for k in range(6)], [0.5 - 0.2 * k for k in range(6)]
     qr, dqr, ddqr = [x + 0.01 for x in q], [x - 0.02 for x in dq], [0.1] * 6
     M, b = rb.mass_matrix_and_bias(model, q, dq)
+    law = per_call(lambda: ansftsmc.control_torque(q, dq, qr, dqr, ddqr, [0.1] * 3, ansftsmc.Gains(), M, b))
     print("\nUR5, per call [us]: nominal M and bias", f"{per_call(lambda: rb.mass_matrix_and_bias(model, q, dq)):.1f};",
-          "ANSFTSMC law", f"{per_call(lambda: ansftsmc.control_torque(q, dq, qr, dqr, ddqr, [0.1] * 3, ansftsmc.Gains(), M, b)):.1f};",
+          f"ANSFTSMC law {law:.1f};",
           "NSTSMC law", f"{per_call(lambda: nstsmc.control_torque(q, dq, qr, dqr, ddqr, nstsmc.NSTSMCGains(C1=(2.5,) * 6), M, b)):.1f};",
           "NSFTSMC law", f"{per_call(lambda: nsftsmc.control_torque(q, dq, qr, dqr, ddqr, nsftsmc.NSFTSMCGains(Gamma1=(2.0,) * 6, Gamma2=(5 / 3,) * 6), M, b)):.1f}")
     with tempfile.TemporaryDirectory() as fmu_dir:
         build_robot(ROBOT_DIR / "ur5.urdf", fmu_dir, name="UR5", log=lambda *_: None)
-        system = load("ur5", fmu_dir=fmu_dir).system
-        simulate(system, stop_time=0.1)                       # warm-up: unpack, import
-        best = math.inf
-        for _ in range(3):
-            start = time.perf_counter()
-            simulate(system, stop_time=2.0, step_size=1e-3)
-            best = min(best, time.perf_counter() - start)
-    print(f"UR5 closed loop (shipped scenario ur5: UR5_Trajectory -> UR5_ANSFTSMC -> UR5_Arm, h = 1 ms, RK4 sub-step"
-          f" 0.5 ms): {1e6 * best / 2000:.0f} us per macro step, {2.0 / best:.2f} x faster than real time"
-          f" (target > 1: {'met' if best < 2.0 else 'NOT met'})")
+        chain = Path(fmu_dir) / "chain7.urdf"
+        chain.write_text(serial_chain(7))
+        build_robot(chain, fmu_dir, name="Chain7", log=lambda *_: None)
+        ur5 = _per_step(load("ur5", fmu_dir=fmu_dir).system)
+        chain7 = _per_step(_loop_system("Chain7", fmu_dir, 7))
+    print(f"\nclosed loops (Trajectory -> ANSFTSMC -> Arm, h = 1 ms, RK4 sub-step 0.5 ms; FMUs instantiated once,"
+          " best of 3 runs of 2 s):")
+    print(f"  UR5 (shipped scenario ur5): {ur5:.0f} us per macro step, real-time factor {1e3 / ur5:.1f}"
+          f" (target <= 100 us, RTF >= 10: {'met' if ur5 <= 100 else 'NOT met'})")
+    print(f"  7-joint chain: {chain7:.0f} us per macro step, real-time factor {1e3 / chain7:.1f}"
+          f" (target RTF >= 5: {'met' if chain7 <= 200 else 'NOT met'})")
+    # where the UR5's step goes: the models' pure functions as the FMUs call them, per macro step
+    forward, both = generated_functions(model)
+    tau = [1.0 + 0.5 * k for k in range(6)]
+    fd = per_call(lambda: forward(q, dq, tau))
+    friction = per_call(lambda: [a + b for a, b in zip(tau, rb.friction_torque(model, dq))])
+    zeros = [0.0] * 6
+    rk4 = per_call(lambda: rk4_step(model, q, dq, tau, 1e-3, 2, lambda q, dq, tau: zeros))  # its lists alone
+    terms = per_call(lambda: both(q, dq))
+    reference = per_call(lambda: [joint_reference(0.7, 0.0, 1.0, 0.5, 3.0, 0.05, 0.3, 0.0) for _ in range(6)])
+    parts = [("forward dynamics, 9 calls (8 RK4 stages + ddq at the step's end)", 9 * fd),
+             ("friction added to the torque, 9 times", 9 * friction),
+             ("RK4's list arithmetic (2 sub-steps)", rk4),
+             ("controller: nominal M and C q' + G", terms), ("controller: the ANSFTSMC law", law),
+             ("trajectory: 6 joint references", reference)]
+    print(f"\nwhere the UR5's {ur5:.0f} us per step go (per-call times of the FMUs' functions x calls per step):")
+    for label, us in parts:
+        print(f"  {label:68s} {us:6.1f} us  {100 * us / ur5:3.0f} %")
+    rest = ur5 - sum(us for _, us in parts)
+    print(f"  {'the rest: FMI calls through pythonfmu, the FMUs adapters, our master':68s} {rest:6.1f} us"
+          f"  {100 * rest / ur5:3.0f} %")
 
 
 if __name__ == "__main__":

@@ -26,7 +26,8 @@ EXAMPLES = {
     "compare": """examples:
   ansftsmc compare                 # all controllers, out/compare/metrics.md and Figs. 9-18
   ansftsmc compare --no-plots --stop-time 5
-  ansftsmc compare ur5 --stop-time 6    # the three controllers on the UR5 (per-joint errors figure)""",
+  ansftsmc compare ur5 --stop-time 6    # the three controllers on the UR5 (per-joint errors figure)
+  ansftsmc compare ur5 --stop-time 6 --tuned ansftsmc/scenarios/ur5_tuned.toml   # and the tuned gains""",
     "sweep": """examples:
   ansftsmc sweep --vary plant.m2=uniform(1.2,1.8) --vary plant.m1=normal(0.5,0.05) --samples 500 --seed 1
   ansftsmc sweep --grid controller.k1=0.5:5:10 --vary plant.m2=uniform(1.2,1.8) --samples 20
@@ -342,9 +343,16 @@ def command_compare(args):
 
     log = (lambda *_: None) if args.quiet else print
     _build_for(args, log)
+    cases = None
+    if args.tuned:
+        from ansftsmc.compare import CASES, tuned_cases
+        try:
+            cases = {**CASES, **tuned_cases(args.tuned, args.build_dir, args.scenario)}
+        except (OSError, ValueError, KeyError) as exc:
+            raise UserError(f"--tuned: {exc}") from None
     results, rows = compare(args.build_dir, stop_time=args.stop_time, step_size=args.step_size,
                             progress=None if args.quiet else (lambda label: print(f"running {label}")),
-                            scenario=args.scenario)
+                            scenario=args.scenario, cases=cases)
     out = Path(args.out or (Path("out") / ("compare" if args.scenario == "paper" else f"compare_{args.scenario}")))
     csv_path, md_path = write_metrics(rows, out)
     log(f"wrote {csv_path} and {md_path}")
@@ -699,6 +707,8 @@ def make_parser():
     p.add_argument("--step-size", type=float, default=1e-3, help="communication step in s (default: 0.001)")
     p.add_argument("--out", help="output folder (default: out/compare, or out/compare_<scenario>)")
     p.add_argument("--no-plots", action="store_true", help="write no figures")
+    p.add_argument("--tuned", action="append", metavar="SCENARIO.toml", help="add the controller and gains of a"
+                   " scenario ansftsmc tune wrote (best.toml) as a case (repeatable)")
     p = add("sweep", "Monte Carlo study / gain sweep of a scenario, in parallel on dask.", command_sweep)
     p.add_argument("scenario", nargs="?", default="paper", help="scenario file or name (default: paper)")
     p.add_argument("--vary", action="append", metavar="C.V=DIST",

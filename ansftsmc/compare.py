@@ -57,6 +57,23 @@ def compare(fmu_dir, stop_time=10.0, step_size=1e-3, cases=None, progress=None, 
     return results, rows
 
 
+def tuned_cases(paths, fmu_dir, scenario="paper"):
+    """``compare``'s cases of scenario files that ``ansftsmc tune`` wrote (``best.toml``, or a shipped
+    ``*_tuned*.toml``): {"<controller> tuned (<file stem>)": (controller FMU, its [parameters.controller])}.
+    Raises ValueError naming a file whose controller is not one of the registry's."""
+    from cosim.scenario import tomllib
+    prefix, cases = _controller_prefix(fmu_dir, scenario), {}
+    for path in map(Path, paths):
+        data = tomllib.loads(path.read_text())
+        name = Path(data.get("components", {}).get("controller", "")).name
+        model = name[len(prefix):] if prefix and name.startswith(prefix) else name
+        if model[:-len(".fmu")] not in BY_NAME or BY_NAME[model[:-len(".fmu")]].role != "controller":
+            raise ValueError(f"{path}: its controller {name or '(none)'!r} is not {prefix}<one of"
+                             f" {', '.join(m.name for m in MODELS if m.role == 'controller')}>.fmu")
+        cases[f"{model[:-len('.fmu')]} tuned ({path.stem})"] = (model, dict(data["parameters"]["controller"]))
+    return cases
+
+
 def _controller_prefix(fmu_dir, scenario):
     stem = Path(load(scenario, fmu_dir=fmu_dir).system.components["controller"]).stem
     return stem[:-len(PROPOSED_CONTROLLER)] if stem.endswith("_" + PROPOSED_CONTROLLER) else ""

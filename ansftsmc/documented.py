@@ -41,25 +41,42 @@ def paper_results(fmu_dir):
     return "\n".join(lines) + "\n"
 
 
-def ur5_tracking(fmu_dir):
-    """ANSFTSMC on the UR5 (``ansftsmc run ur5`` and ``ur5_tuned``, 6 s): each joint's largest error during
-    the move and from 1 s after it (t >= 4 s), with the paper's gains and with the tuned ones."""
-    from ansftsmc.metrics import joint_errors, max_abs
-    from ansftsmc.paper import load
-    from cosim import simulate
-    results = []
-    for name in ("ur5", "ur5_tuned"):
-        scenario = load(name, fmu_dir=fmu_dir)
-        results.append(simulate(scenario.system, stop_time=scenario.stop_time, step_size=scenario.step_size,
-                                master=scenario.master))
-    paper, tuned = results
-    t = paper["time"]
-    lines = ["| joint | max \\|e\\| during the move (t ≤ 3 s), paper's gains | max \\|e\\| for t ≥ 4 s, paper's gains"
-             " | max \\|e\\| for t ≥ 4 s, tuned (`ur5_tuned`) |", "|---|---|---|---|"]
-    for i in range(1, 7):
-        e, f = joint_errors(paper, i), joint_errors(tuned, i)
-        lines.append(f"| {i} | {max_abs(t, e, 0.0, 3.0):.2g} rad | {max_abs(t, e, 4.0):.2g} rad |"
-                     f" {max_abs(tuned['time'], f, 4.0):.2g} rad |")
+#: the shipped scenarios with the gains ``ansftsmc tune`` found on the UR5, one per controller
+UR5_TUNED = ("ur5_tuned", "ur5_tuned_nstsmc", "ur5_tuned_nsftsmc")
+UR5_MOVE_END = 3.5      # ur5.toml: move_start 0.5 s + duration 3 s
+
+
+def ur5_comparison(fmu_dir):
+    """``ansftsmc compare ur5 --stop-time 6 --tuned ...`` of the three controllers with the paper's gains and
+    the tuned ones (:data:`UR5_TUNED`): each joint's largest error from 1 s after the move, the largest
+    error during it, the torques against their limits, or the time the loop diverged."""
+    import numpy as np
+
+    from ansftsmc.compare import CASES, compare, tuned_cases
+    from ansftsmc.metrics import joint_count, joint_errors, max_abs, total_variation
+    from ansftsmc.paper import SCENARIO_DIR
+    paper = ("ANSFTSMC (22) sign", "NSTSMC (Feng gain)", "NSFTSMC delta=0.01")
+    tuned = tuned_cases([SCENARIO_DIR / f"{name}.toml" for name in UR5_TUNED], fmu_dir, "ur5")
+    labels = [x for pair in zip(paper, tuned) for x in pair]
+    results, rows = compare(fmu_dir, stop_time=6.0, scenario="ur5", cases={**{k: CASES[k] for k in paper}, **tuned})
+    from cosim.system import model_description
+    limits = {v.name: float(v.start) for v in model_description(Path(fmu_dir) / "UR5_ANSFTSMC.fmu").modelVariables
+              if v.name.startswith("tau_max[")}      # the URDF's efforts, as the FMUs declare them
+    lines = ["| controller | max \\|e\\| for t ≥ 4.5 s, joints 1 to 6 [rad] | max \\|e\\| during the move,"
+             " worst joint [rad] | max \\|τᵢ\\| / τ_max,ᵢ | total variation of τ [N.m] |", "|---|---|---|---|---|"]
+    for label in labels:
+        if label not in results:
+            failed = next(r["failed"] for r in rows if r["controller"] == label)
+            when = re.search(r"at t = ([0-9.e-]+) s", failed)
+            lines.append(f"| {label} | diverged at t = {when.group(1) if when else '?'} s | | | |")
+            continue
+        r = results[label]
+        t, n = r["time"], joint_count(r)
+        after = " ".join(f"{max_abs(t, joint_errors(r, i), UR5_MOVE_END + 1.0):.1e}" for i in range(1, n + 1))
+        during = max(max_abs(t, joint_errors(r, i), 0.0, UR5_MOVE_END) for i in range(1, n + 1))
+        ratio = max(float(np.max(np.abs(r[f"controller.tau[{i}]"]))) / limits[f"tau_max[{i}]"] for i in range(1, n + 1))
+        tv = sum(total_variation(r[f"controller.tau[{i}]"]) for i in range(1, n + 1))
+        lines.append(f"| {label} | {after} | {during:.2g} | {ratio:.2f} | {tv:.3g} |")
     return "\n".join(lines) + "\n"
 
 
@@ -74,7 +91,7 @@ def engine_timings(fmu_dir):
 TABLES = {
     "comparisons": ("docs/comparisons.md", comparison_table),
     "paper results": ("README.md", paper_results),
-    "ur5 tracking": ("docs/robots.md", ur5_tracking),
+    "ur5 comparison": ("docs/robots.md", ur5_comparison),
     "engine timings": ("docs/engines.md", engine_timings),
 }
 

@@ -159,17 +159,23 @@ def comparison_figures(results, out_dir, proposed, baselines=(("NSTSMC (Feng gai
 
 
 def joint_comparison_figures(results, out_dir):
-    """Position errors of every controller in ``results`` (label -> run), one panel per joint; return the paths."""
+    """Position errors of every controller in ``results`` (label -> run), one panel per joint, and their
+    magnitudes on a log scale (errors of radians and of 1e-4 rad in one figure); return the paths."""
     first = next(iter(results.values()))
     n = joint_count(first)
-    fig, axes = _panels(n, "Position errors by controller")
-    for label, result in results.items():
+    paths = []
+    for name, title, magnitude in (("joint_errors_by_controller.png", "Position errors by controller", False),
+                                   ("joint_abs_errors_by_controller.png", "|position errors| by controller", True)):
+        fig, axes = _panels(n, title)
+        for label, result in results.items():
+            for i, ax in enumerate(axes, start=1):
+                e = joint_errors(result, i)
+                ax.plot(result["time"], np.abs(e) if magnitude else e, lw=0.8, label=label)
         for i, ax in enumerate(axes, start=1):
-            ax.plot(result["time"], joint_errors(result, i), lw=0.8, label=label)
-    for i, ax in enumerate(axes, start=1):
-        ax.set(ylabel=f"e{i}")
-    axes[0].legend(fontsize="small")
-    return [_save(fig, Path(out_dir) / "joint_errors_by_controller.png")]
+            ax.set(ylabel=f"|e{i}|" if magnitude else f"e{i}", yscale="log" if magnitude else "linear")
+        axes[0].legend(fontsize="small")
+        paths.append(_save(fig, Path(out_dir) / name))
+    return paths
 
 
 def sweep_figures(rows, series, out_dir, stop_time, metrics=("IAE", "t_conv(0.01)")):

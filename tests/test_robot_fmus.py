@@ -2,6 +2,7 @@
 controllers' torque against numpy + pinocchio, the trajectory against finite differences, build errors."""
 import csv
 import ctypes
+import math
 import re
 import subprocess
 import sys
@@ -575,3 +576,57 @@ def test_a_diverging_arm_says_so(robot_dir):
     assert arm.status("fmi2DoStep", 0.0, 1e-3, 1) == ERROR
     assert any("the closed loop diverged in the step from t = 0.0" in text for _, text in arm.messages), arm.messages
     arm.free()
+
+
+#: the shipped scenarios with the gains ansftsmc tune found on the UR5 (docs/robots.md, "Tuned gains")
+UR5_TUNED = {"ur5_tuned": "ANSFTSMC", "ur5_tuned_nstsmc": "NSTSMC", "ur5_tuned_nsftsmc": "NSFTSMC"}
+
+
+@pytest.mark.parametrize("name, controller", UR5_TUNED.items())
+def test_the_tuned_ur5_scenarios_track_within_the_torque_limits(robot_dir, name, controller):
+    # issue 22: tuned ANSFTSMC within 1e-3 rad on every joint from 1 s after the move (t >= 4.5 s); the
+    # baselines, which diverge within milliseconds with the paper's bounds, run the 6 s; NSFTSMC tracks,
+    # NSTSMC does not (errors of radians: docs/robots.md says why)
+    scenario = load(name, fmu_dir=robot_dir)
+    fmu = Path(scenario.system.components["controller"])
+    assert fmu.name == f"UR5_{controller}.fmu"
+    r = simulate(scenario.system, stop_time=scenario.stop_time, step_size=scenario.step_size, master=scenario.master)
+    assert r["time"][-1] == pytest.approx(6.0)
+    limits = {v.name: float(v.start) for v in read_model_description(str(fmu)).modelVariables
+              if v.name.startswith("tau_max[")}
+    after = r["time"] >= 4.5 - 1e-9
+    errors = [float(np.max(np.abs(r[f"plant.q[{i}]"] - r[f"reference.q_ref[{i}]"])[after])) for i in range(1, 7)]
+    for i in range(1, 7):
+        assert np.max(np.abs(r[f"controller.tau[{i}]"])) <= limits[f"tau_max[{i}]"], i
+    assert max(errors) <= {"ANSFTSMC": 1e-3, "NSFTSMC": 1e-2, "NSTSMC": math.inf}[controller], errors
+    assert all(math.isfinite(e) for e in errors)
+
+
+def test_compare_takes_tuned_gains_as_cases(robot_dir, tmp_path):
+    from ansftsmc.paper import SCENARIO_DIR
+    from ansftsmc.metrics import iae
+    files = [str(SCENARIO_DIR / f"{name}.toml") for name in UR5_TUNED]
+    done = subprocess.run([sys.executable, "-m", "ansftsmc", "compare", "ur5", "--stop-time", "0.3", "--no-plots",
+                           "--build-dir", str(robot_dir), "--out", str(tmp_path / "cmp"), "-q",
+                           *[x for f in files for x in ("--tuned", f)]], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    rows = list(csv.DictReader((tmp_path / "cmp" / "metrics.csv").read_text().splitlines()))
+    for name, controller in UR5_TUNED.items():
+        label = f"{controller} tuned ({name})"
+        # the case is the scenario's controller with the scenario's gains: the same run
+        scenario = load(name, fmu_dir=robot_dir)
+        r = simulate(scenario.system, stop_time=0.3, step_size=scenario.step_size, master=scenario.master)
+        shown = {int(row["joint"]): float(row["IAE"]) for row in rows if row["controller"] == label}
+        assert sorted(shown) == list(range(1, 7)), label
+        for i in range(1, 7):
+            assert shown[i] == pytest.approx(iae(r["time"], r[f"plant.q[{i}]"] - r[f"reference.q_ref[{i}]"]),
+                                             rel=1e-12), (label, i)
+    # a scenario whose controller is not one of ours is refused, naming the file
+    other = tmp_path / "plant_as_controller.toml"
+    other.write_text((SCENARIO_DIR / "ur5_tuned.toml").read_text().replace('controller = "UR5_ANSFTSMC.fmu"',
+                                                                            'controller = "UR5_Arm.fmu"'))
+    done = subprocess.run([sys.executable, "-m", "ansftsmc", "compare", "ur5", "--stop-time", "0.01", "--no-plots",
+                           "--build-dir", str(robot_dir), "--out", str(tmp_path / "x"), "-q", "--tuned", str(other)],
+                          capture_output=True, text=True)
+    assert done.returncode == 2 and f"--tuned: {other}: its controller 'UR5_Arm.fmu' is not UR5_<one of" in done.stderr, \
+        done.stderr

@@ -79,6 +79,8 @@ def gain_space(variables, values, gains):
             if not (low < high) or low < v_low or high > v_high or (open_low and low == v_low) or \
                     (open_high and high == v_high):
                 raise TuneError(f"--gain {name}={low}:{high}: the range must be LOW < HIGH within {valid}")
+        if math.isnan(values[name]):
+            raise TuneError(f"--gain {name}: its value in the scenario is nan: the search needs a start")
         space.append((name, low, high, _inside(values[name], low, high)))
     return space
 

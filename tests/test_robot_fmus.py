@@ -630,3 +630,19 @@ def test_compare_takes_tuned_gains_as_cases(robot_dir, tmp_path):
                           capture_output=True, text=True)
     assert done.returncode == 2 and f"--tuned: {other}: its controller 'UR5_Arm.fmu' is not UR5_<one of" in done.stderr, \
         done.stderr
+
+
+def test_tuned_cases_read_the_controller_by_the_scenarios_prefix(robot_dir, fmu_dir, tmp_path):
+    from ansftsmc.compare import tuned_cases
+    from ansftsmc.paper import SCENARIO_DIR
+    text = (SCENARIO_DIR / "ur5_tuned.toml").read_text()
+    assert 'controller = "UR5_ANSFTSMC.fmu"' in text
+    # another robot's controller is refused, though its name past the length of the UR5's prefix is one of ours
+    other = tmp_path / "another_robot.toml"
+    other.write_text(text.replace('controller = "UR5_ANSFTSMC.fmu"', 'controller = "PND_ANSFTSMC.fmu"'))
+    with pytest.raises(ValueError, match="PND_ANSFTSMC.fmu"):
+        tuned_cases([other], robot_dir, "ur5")
+    # the paper's scenario, the default, has no prefix: a two-link controller is taken by its own name
+    paper = tmp_path / "paper_tuned.toml"
+    paper.write_text('[components]\ncontroller = "NSTSMC.fmu"\n\n[parameters.controller]\nk1 = 2.0\n')
+    assert tuned_cases([paper], fmu_dir) == {"NSTSMC tuned (paper_tuned)": ("NSTSMC.fmu", {"k1": 2.0})}

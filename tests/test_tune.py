@@ -100,6 +100,7 @@ def test_the_cost_of_infeasible_and_failed_runs():
     row = {"iae_after": 0.5, "tv": 1e3, "max_tau[1]": 10.0, "max_tau[2]": 30.0}
     assert cost(row, 1e-3, [50.0, 50.0], 6.0) == 0.5 + 1.0
     assert cost(row, 1e-3, [50.0, 20.0], 6.0) == INFEASIBLE + 10.0
+    assert cost(row, 1e-3, [50.0, 29.5], 6.0) == INFEASIBLE + 0.5     # any excess, however small, is infeasible
     # a failed run costs more than any that ran, and the less the sooner it failed
     assert cost({"error": "diverged", "failed_at": 0.25}, 1e-3, [50.0, 50.0], 6.0) == FAILED + 5.75
     assert cost({"error": "refused", "failed_at": None}, 1e-3, [50.0, 50.0], 6.0) == FAILED + 6.0
@@ -119,6 +120,47 @@ def test_a_start_on_a_bound_is_a_start_scipy_takes(low, high):
     for start in (low, high, low - 1.0, high + 1.0):
         [(_, _, _, x0)] = gain_space(variables, {"g": start}, {"g": (low, high)})
         assert low <= x0 <= high and abs(x0 - min(max(start, low), high)) <= 4 * np.spacing(high - low)
+        differential_evolution(lambda x: 0.0, [(low, high)], x0=[x0], maxiter=1, popsize=2, seed=0)
+
+
+def test_a_nan_start_is_refused_naming_the_gain():
+    # a nan would reach differential_evolution as x0 (clipping keeps nan), which refuses it without a name
+    from ansftsmc.tune import TuneError, gain_space
+    with pytest.raises(TuneError, match="--gain g: its value in the scenario is nan"):
+        gain_space({"g": ("(-inf, inf)", "")}, {"g": math.nan}, {"g": (0.0, 1.0)})
+
+
+def _scaled(y, low, high):
+    # scipy's scaling of a start into [0, 1] (differential_evolution's _scale_parameters' inverse)
+    return (y - 0.5 * (low + high)) * (1.0 / abs(high - low)) + 0.5
+
+
+def _nearest_accepted(c, low, high):
+    # the float nearest c (a bound) whose scaling lies in [0, 1], by bisection towards the other bound
+    if 0.0 <= _scaled(c, low, high) <= 1.0:
+        return c
+    bad, good = c, (high if _scaled(c, low, high) < 0.0 else low)
+    while (m := bad + (good - bad) / 2) not in (bad, good):
+        bad, good = (bad, m) if 0.0 <= _scaled(m, low, high) <= 1.0 else (m, good)
+    return good
+
+
+@pytest.mark.parametrize("low, high", [(0.0, 1.0),                     # the bounds scale to exactly 0 and 1
+                                       (-5.0, -4.8),                   # high scales to just above 1
+                                       (-2.0392732691684845, -1.0420336288002388)])  # low: two steps of mid's ulp
+def test_the_start_moves_only_when_scipys_scaling_refuses_it_and_then_little(low, high):
+    from scipy.optimize import differential_evolution
+
+    from ansftsmc.tune import _inside
+    mid = 0.5 * (low + high)
+    for start in (low, high, low - 1.0, high + 1.0, mid):
+        c = min(max(start, low), high)
+        x0 = _inside(start, low, high)
+        assert low <= x0 <= high and 0.0 <= _scaled(x0, low, high) <= 1.0
+        if 0.0 <= _scaled(c, low, high) <= 1.0:
+            assert x0 == c                  # a start scipy takes is not moved
+        else:                               # moved, by doubling steps: at most twice as far as needed, plus a step
+            assert 0.0 < abs(x0 - c) <= 2.0 * abs(_nearest_accepted(c, low, high) - c) + math.ulp(mid)
         differential_evolution(lambda x: 0.0, [(low, high)], x0=[x0], maxiter=1, popsize=2, seed=0)
 
 

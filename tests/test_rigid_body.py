@@ -285,6 +285,9 @@ def test_turned_body_frames_take_the_first_childs_turn_out_of_its_transform(name
     firsts = {}
     for k, p in enumerate(model.parents):
         firsts.setdefault(p, k)
+    for p in range(model.n):
+        if p not in firsts:
+            assert turns[p] == 0.0          # a body without a child is not turned
     for p, k in firsts.items():
         if p >= 0 and turns[p] != 0.0:
             assert angles[k] is not None and angles[k][0] in ((1.0, 0.0), (-1.0, 0.0))   # none or a half turn
@@ -301,10 +304,54 @@ def test_joint_frame_angles_give_the_frame_back():
         rz = lambda c, s: np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         rx = np.array([[1.0, 0.0, 0.0], [0.0, cal, -sal], [0.0, sal, cal]])
         assert np.abs(rz(ca, sa) @ rx @ rz(math.cos(b), math.sin(b)) - e).max() <= 1e-15
+        assert abs(math.hypot(ca, sa) - 1.0) <= 2.0 ** -52       # a's cosine and sine normalised
     assert rb._frame_angles(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0) == ((1.0, 0.0), (0.0, 1.0), 0.0)
     assert rb._frame_angles(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0) == ((1.0, 0.0), (0.0, -1.0), 0.0)
     c, s = math.cos(0.3), math.sin(0.3)
     assert rb._frame_angles(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0) == ((c, s), (1.0, 0.0), 0.0)   # about z only
+    # "to 1e-15": an entry off by 1e-15 is given back, one off by more is not
+    assert rb._frame_angles(1.0, 1e-15, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0) == ((1.0, 0.0), (1.0, 0.0), 0.0)
+    assert rb._frame_angles(1.0, 2e-15, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0) is None
+
+
+def test_exact_snaps_within_1e_15_of_0_and_plus_minus_1_only():
+    for value in (0.0, 1.0, -1.0):
+        for offset in (2.0 ** -53, -(2.0 ** -53), 2.0 ** -52, -(2.0 ** -52), 2.0 ** -50, -(2.0 ** -50)):
+            assert rb._exact(value + offset) == value, (value, offset)      # 2^-50 = 8.9e-16: exact sums
+        for offset in (3e-15, -3e-15, 1e-9):
+            assert rb._exact(value + offset) == value + offset
+    assert rb._exact(0.5) == 0.5 and rb._exact(math.cos(1e-9)) == 1.0 and rb._exact(math.sin(1e-9)) == math.sin(1e-9)
+    # a quarter or half turn: both of (c, s) exact; the cosine of a small angle rounds to 1.0, its sine does not
+    assert rb._exact_pair(0.0, -1.0) and rb._exact_pair(-1.0, 0.0) and rb._exact_pair(1.0, 0.0)
+    assert not rb._exact_pair(math.cos(1e-9), math.sin(1e-9)) and not rb._exact_pair(math.sin(1e-9), math.cos(1e-9))
+    assert not rb._exact_pair(0.6, 0.8)
+
+
+@pytest.mark.parametrize("prismatic", [True, False])
+@pytest.mark.parametrize("b", [1.0, 0.0, -0.4])
+def test_joint_steps_compose_to_the_joint_frame(prismatic, b):
+    # rigid_body._joint_steps: undone by _motion_to_child, the steps of a joint take a motion in the parent's
+    # axes into the child's: by (E Rz(q))^T for a revolute joint, E^T for a prismatic one (E = Rz(a) Rx(alpha)
+    # Rz(b)); b = 1.0 exactly among them
+    from types import SimpleNamespace
+    rz = lambda angle: np.array([[math.cos(angle), -math.sin(angle), 0.0], [math.sin(angle), math.cos(angle), 0.0],
+                                 [0.0, 0.0, 1.0]])
+    al = 0.7
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, math.cos(al), -math.sin(al)], [0.0, math.sin(al), math.cos(al)]])
+    e = rz(0.3) @ rx @ rz(b)
+    angles = rb._frame_angles(*e.flatten())
+    assert angles is not None and abs(angles[2] - b) <= 1e-15 and (angles[2] == b or b != 1.0)
+    q = 0.45
+    model = SimpleNamespace(_joint_frames=((-1, prismatic, *map(float, e.flatten()), 0.1, -0.2, 0.3),),
+                            _joint_angles=(angles,))
+    [steps] = rb._joint_steps(model, [q])
+    rotation = e if prismatic else e @ rz(q)
+    for k in range(3):
+        for angular in (True, False):
+            w, u = [0.0] * 3, [0.0] * 3
+            (w if angular else u)[k] = 1.0
+            rb._motion_to_child(steps, w, u)
+            assert np.abs(np.array(w if angular else u) - rotation.T[:, k]).max() <= 1e-15
 
 
 def test_gravity_only_at_rest():

@@ -328,3 +328,35 @@ def test_code_is_not_bound_to_a_model_with_another_zero_inertia_entry(inertia):
             reference_matrix, reference_bias = rb.mass_matrix_and_bias(model, q, dq)
             assert relative_error(matrix, reference_matrix) <= AGREEMENT
             assert relative_error(bias, reference_bias) <= AGREEMENT
+
+
+@pytest.mark.parametrize("turn", [0.0, 0.7, -2.1])
+def test_local_entries_are_the_entries_that_are_non_zero_for_generic_values(turn):
+    # generated.local_entries: which of h = m c and J about the frame's origin (rigid_body._local_inertia of the
+    # body turned by rigid_body._turned_body) can be non-zero, for each pattern of zero centre-of-mass and
+    # inertia entries; with generic (random) values for the others they are non-zero exactly there
+    rng = np.random.default_rng(17)
+    for pattern in range(2 ** 9):
+        nonzero = [bool(pattern >> k & 1) for k in range(9)]
+        values = [float(rng.uniform(0.1, 1.0)) * rng.choice([-1.0, 1.0]) if used else 0.0 for used in nonzero]
+        m = float(rng.uniform(0.5, 3.0))
+        entry = (0,) * 14 + (m, *values)
+        local = rb._local_inertia(m, *rb._turned_body(values, turn))
+        actual = tuple(x != 0.0 for x in local[1:])
+        assert generated.local_entries(entry, turn) == actual, (nonzero, turn)
+
+
+@pytest.mark.parametrize("name", ["paper", "ur5", "random-5-6"])
+def test_the_size_codegen_chooses_by_is_the_number_of_operations_in_the_code(name):
+    # codegen._size (what generate compares to choose the shorter forward dynamics) counts the operations
+    # the emitted code computes: its arithmetic and its cos and sin calls, each once (no operation repeats)
+    import ast
+    _, model = robot(name)
+    for function, builder in (("forward_dynamics", codegen._forward_dynamics),
+                              ("forward_dynamics", codegen._forward_dynamics_by_solve),
+                              ("mass_matrix_and_bias", codegen._mass_matrix_and_bias)):
+        tree = ast.parse(codegen._function(function, "a test", model, builder)[0])
+        operations = [n for n in ast.walk(tree) if isinstance(n, (ast.BinOp, ast.Call))
+                      or (isinstance(n, ast.UnaryOp) and isinstance(n.op, ast.USub)
+                          and not isinstance(n.operand, ast.Constant))]
+        assert codegen._size(model, builder) == len(operations), builder.__name__

@@ -217,13 +217,17 @@ def arm_state(robot_dir, name, values, n, h):
     return np.array(x[:n]), np.array(x[n:])
 
 
-def test_robot_arm_applies_its_friction_against_the_motion(robot_dir):
+@pytest.mark.parametrize("which", ["both", "damping", "friction", "one joint's friction"])
+def test_robot_arm_applies_its_friction_against_the_motion(robot_dir, which):
     # docs/robots.md: damping[i] and friction[i] are viscous and Coulomb friction, applied by the plant:
     # M q'' + C q' + G = tau + tau_ext - damping q' - friction sign(q') (bug caught: the friction
-    # torque subtracted from the drive torque, i.e. friction that pushes the motion)
+    # torque subtracted from the drive torque, i.e. friction that pushes the motion); the plant skips
+    # the friction torque only where every damping and friction is zero
     rng = np.random.default_rng(5)
     q, dq, tau = rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6), rng.uniform(-5, 5, 6)
     damping, friction = rng.uniform(0.5, 2, 6), rng.uniform(0.5, 2, 6)
+    damping *= which in ("both", "damping")
+    friction *= {"both": 1.0, "damping": 0.0, "friction": 1.0, "one joint's friction": np.eye(6)[4] * 6.0}[which]
     model, data = pinocchio_model(UR5_URDF, 1.0, [0.0] * 6, [0, 0, -9.81])
     arm = Instance(robot_dir / "UR5_Arm.fmu")
     values = {f"{name}[{i + 1}]": x for name, v in (("q_start", q), ("dq_start", dq), ("tau", tau),
@@ -235,7 +239,7 @@ def test_robot_arm_applies_its_friction_against_the_motion(robot_dir):
     assert status == OK
     expected = pin.aba(model, data, q, dq, tau - damping * dq - friction * np.sign(dq))
     assert np.linalg.norm(np.array(ddq) - expected) <= 1e-10 * np.linalg.norm(expected)
-    assert np.linalg.norm(pin.aba(model, data, q, dq, tau) - expected) > 1.0   # friction matters here
+    assert np.linalg.norm(pin.aba(model, data, q, dq, tau) - expected) > 0.1   # friction matters here
 
 
 def rk4(f, x, h, n):

@@ -58,11 +58,14 @@ class RobotArm(FmuSlave):
         self.max_internal_step = self.value("max_internal_step")
         bound = bind(model, self.generated) if self.generated is not None else None
         self._forward = bound[0] if bound is not None else (lambda q, dq, tau: forward_dynamics(model, q, dq, tau))
+        # no damping and no friction (the URDF's default): the torque is tau, without 9 list passes a step
+        self._frictionless = not any(model._damping) and not any(model._friction)
 
     def _acceleration(self, q, dq, tau):
-        friction = friction_torque(self.model, dq)
         try:
-            return self._forward(q, dq, [a + b for a, b in zip(tau, friction)])
+            if self._frictionless:
+                return self._forward(q, dq, tau)
+            return self._forward(q, dq, [a + b for a, b in zip(tau, friction_torque(self.model, dq))])
         except OverflowError:   # a state or torque too large to compute with: the loop diverged
             self.fail(f"the closed loop diverged in the step from t = {self.time!r}: the arm's state or torque is"
                       f" too large to compute with (at its start q = {self.vector('q')}, dq = {self.vector('dq')},"

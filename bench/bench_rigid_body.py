@@ -222,12 +222,21 @@ def law_and_loop():
         chain = Path(fmu_dir) / "chain7.urdf"
         chain.write_text(serial_chain(7))
         build_robot(chain, fmu_dir, name="Chain7", log=lambda *_: None)
-        ur5 = _per_step(load("ur5", fmu_dir=fmu_dir).system)
+        ur5_system = load("ur5", fmu_dir=fmu_dir).system
+        ur5 = _per_step(ur5_system)
+        one_substep = {"plant": {"max_internal_step": 1e-3}}
+        ur5_one = _per_step(ur5_system, one_substep)
         chain7 = _per_step(_loop_system("Chain7", fmu_dir, 7))
+        from cosim import simulate
+        default, coarse = (simulate(ur5_system, stop_time=6.0, parameters=p) for p in (None, one_substep))
+        shift = max(float(abs(default[f"plant.q[{i}]"] - coarse[f"plant.q[{i}]"]).max()) for i in range(1, 7))
     print(f"\nclosed loops (Trajectory -> ANSFTSMC -> Arm, h = 1 ms, RK4 sub-step 0.5 ms; FMUs instantiated once,"
           " best of 3 runs of 2 s):")
     print(f"  UR5 (shipped scenario ur5): {ur5:.0f} us per macro step, real-time factor {1e3 / ur5:.1f}"
           f" (target <= 100 us, RTF >= 10: {'met' if ur5 <= 100 else 'NOT met'})")
+    print(f"  UR5 with one RK4 sub-step per step (plant.max_internal_step = 1 ms): {ur5_one:.0f} us per macro"
+          f" step, real-time factor {1e3 / ur5_one:.1f}; its joint angles differ from the default's by up to"
+          f" {shift:.1e} rad over the 6 s scenario")
     print(f"  7-joint chain: {chain7:.0f} us per macro step, real-time factor {1e3 / chain7:.1f}"
           f" (target RTF >= 5: {'met' if chain7 <= 200 else 'NOT met'})")
     # where the UR5's step goes: the models' pure functions as the FMUs call them, per macro step

@@ -119,7 +119,8 @@ def test_a_start_on_a_bound_is_a_start_scipy_takes(low, high):
     variables = {"g": ("(-inf, inf)", "")}
     for start in (low, high, low - 1.0, high + 1.0):
         [(_, _, _, x0)] = gain_space(variables, {"g": start}, {"g": (low, high)})
-        assert low <= x0 <= high and abs(x0 - min(max(start, low), high)) <= 4 * np.spacing(high - low)
+        moved = abs(x0 - min(max(start, low), high))       # by a few ulps of the midpoint's size at most
+        assert low <= x0 <= high and moved <= 4 * np.spacing(max(abs(low), abs(high)))
         differential_evolution(lambda x: 0.0, [(low, high)], x0=[x0], maxiter=1, popsize=2, seed=0)
 
 

@@ -248,8 +248,10 @@ def law_and_loop():
     rk4 = per_call(lambda: rk4_step(model, q, dq, tau, 1e-3, 2, lambda q, dq, tau: zeros))  # its lists alone
     terms = per_call(lambda: both(q, dq))
     reference = per_call(lambda: [joint_reference(0.7, 0.0, 1.0, 0.5, 3.0, 0.05, 0.3, 0.0) for _ in range(6)])
+    frictionless = not any(model.damping) and not any(model.friction)    # then the arm skips it, as here
     parts = [("forward dynamics, 9 calls (8 RK4 stages + ddq at the step's end)", 9 * fd),
-             ("friction added to the torque, 9 times", 9 * friction),
+             ("friction added to the torque, 9 times" + (" (none in the URDF: skipped)" if frictionless else ""),
+              0.0 if frictionless else 9 * friction),
              ("RK4's list arithmetic (2 sub-steps)", rk4),
              ("controller: nominal M and C q' + G", terms), ("controller: the ANSFTSMC law", law),
              ("trajectory: 6 joint references", reference)]

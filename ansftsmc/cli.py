@@ -479,7 +479,7 @@ def _gains(items):
 
 
 def command_tune(args):
-    from ansftsmc.tune import TuneError, gain_space, start_cost, tune, write_results
+    from ansftsmc.tune import TuneError, cost_text, gain_space, start_cost, tune, write_results
     from cosim.system import model_description
 
     log = (lambda *_: None) if args.quiet else print
@@ -523,7 +523,8 @@ def command_tune(args):
     finally:
         progress.close()
     path = write_results(out, scenario, best, best_cost, history, space)
-    print(f"best J = {best_cost:.6g} (the scenario's gains: {start_cost(history, space):.6g}) after {len(history)} runs:"
+    print(f"best J = {cost_text(best_cost)} (the scenario's gains: {cost_text(start_cost(history, space))}) after"
+          f" {len(history)} runs:"
           f" {', '.join(f'{k} = {v:.6g}' for k, v in best.items())}")
     log(f"wrote {path}, {out / 'history.csv'} and {out / 'history.png'}; run it: ansftsmc run {path}")
     return 0

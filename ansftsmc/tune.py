@@ -47,6 +47,15 @@ def cost(row, weight, tau_max, stop_time):
     return row["iae_after"] + weight * row["tv"]
 
 
+def cost_text(cost_value):
+    """``cost_value`` as the command line prints it, saying what a failed or infeasible run's cost means."""
+    if cost_value >= FAILED:
+        return f"{cost_value:.6g} (the run failed)"
+    if cost_value >= INFEASIBLE:
+        return f"{cost_value:.6g} (infeasible: the torques exceed tau_max by {cost_value - INFEASIBLE:.3g} in all)"
+    return f"{cost_value:.6g}" if math.isfinite(cost_value) else "not among the candidates run"
+
+
 def gain_space(variables, values, gains):
     """``[(name, low, high, start)]`` of the gains to search: ``gains`` {name: (low, high) or None}
     (None: the FMU's recommended range), or every gain with a recommended range when empty.

@@ -43,7 +43,7 @@ def test_tune_improves_on_the_start_writes_a_runnable_scenario_and_is_reproducib
     done = cli("tune", *SEARCH, "--workers", "2", "--out", "a", "--build-dir", fmu_dir, cwd=tmp_path)
     line = best_line(done)
     best = float(line.split("best J = ")[1].split()[0])
-    start = float(line.split("the scenario's gains: ")[1].split(")")[0])
+    start = float(line.split("the scenario's gains: ")[1].split(")")[0].split()[0])
     assert best <= start
     # the scenario it wrote runs, and its cost is the one reported
     done = cli("run", "a/best.toml", "--no-plots", "--out", "run", "--build-dir", fmu_dir, "-q", cwd=tmp_path)
@@ -178,3 +178,13 @@ def test_the_start_is_found_in_the_history_after_scipys_scaling():
     history = [{"x": list(start + 0.3 * width), "cost": 1.0}, {"x": list(back), "cost": 2.0}]
     assert start_cost(history, space) == 2.0
     assert math.isnan(start_cost(history[:1], space))
+
+
+def test_the_printed_cost_says_what_a_failed_or_infeasible_run_costs():
+    from ansftsmc.tune import FAILED, INFEASIBLE, cost_text
+    assert cost_text(0.000745718366706617) == "0.000745718"
+    assert cost_text(FAILED + 5.997) == cost_text(FAILED) == "1e+09 (the run failed)"   # FAILED: the class's floor
+    assert cost_text(INFEASIBLE) == "1e+06 (infeasible: the torques exceed tau_max by 0 in all)"
+    assert cost_text(INFEASIBLE + 128.02) == "1.00013e+06 (infeasible: the torques exceed tau_max by 128 in all)"
+    assert cost_text(math.nan) == "not among the candidates run"
+    assert float(cost_text(0.25).split()[0]) == 0.25          # the number first, as scripts read it

@@ -212,28 +212,26 @@ def _forward_dynamics(model, trace):
     return ("q", "dq", "tau"), rigid_body._local_accelerations(model, steps, bias_acc, gain, pivot, drive)
 
 
-def _forward_dynamics_by_solve(model, trace):
-    n = model.n
-    q, dq, tau = ([trace.variable(f"{v}{i}") for i in range(n)] for v in ("q", "dq", "tau"))
+def _traced_terms(model, trace, names):
+    """The trace's variables ``names`` (q, dq, ...) and M(q), C(q, q') q' + G(q) traced in body coordinates."""
+    variables = [[trace.variable(f"{v}{i}") for i in range(model.n)] for v in names]
+    q, dq = variables[:2]
     trace.section("joint transforms")
     steps = rigid_body._joint_steps(model, q)
     trace.section("composite rigid body algorithm in body coordinates: M(q)")
     matrix = rigid_body._local_crba(model, steps)
     trace.section("recursive Newton-Euler in body coordinates with q'' = 0: C(q, q') q' + G(q)")
-    bias = rigid_body._local_rnea(model, steps, dq)
+    return variables, matrix, rigid_body._local_rnea(model, steps, dq)
+
+
+def _forward_dynamics_by_solve(model, trace):
+    (_, _, tau), matrix, bias = _traced_terms(model, trace, ("q", "dq", "tau"))
     trace.section("M q'' = tau - C q' - G by M = L^T D L (no fill-in in the tree's order); D: the articulated inertias")
     return ("q", "dq", "tau"), rigid_body._ltdl_solve(model, matrix, [t - b for t, b in zip(tau, bias)])
 
 
 def _mass_matrix_and_bias(model, trace):
-    n = model.n
-    q, dq = ([trace.variable(f"{v}{i}") for i in range(n)] for v in ("q", "dq"))
-    trace.section("joint transforms")
-    steps = rigid_body._joint_steps(model, q)
-    trace.section("composite rigid body algorithm in body coordinates: M(q)")
-    matrix = rigid_body._local_crba(model, steps)
-    trace.section("recursive Newton-Euler in body coordinates with q'' = 0: C(q, q') q' + G(q)")
-    bias = rigid_body._local_rnea(model, steps, dq)
+    _, matrix, bias = _traced_terms(model, trace, ("q", "dq"))
     return ("q", "dq"), ([x for row in matrix for x in row], bias)
 
 

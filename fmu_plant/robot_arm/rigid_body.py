@@ -589,6 +589,15 @@ def forward_dynamics(model, q, dq, tau):
     return _aba_accelerations(model, motion, bias_acc, gain, pivot, drive)
 
 
+def _pivot_error(model, i, pivot):
+    """The error of joint i's articulated inertia ``pivot`` that is not positive: OverflowError when it is
+    not a number (a state or torque too large to compute with), else ValueError (M(q) singular)."""
+    if pivot != pivot or pivot == math.inf:
+        return OverflowError(f"forward_dynamics: joint {model.joint_names[i]!r}: articulated inertia {pivot!r}")
+    return ValueError(f"forward_dynamics: joint {model.joint_names[i]!r} has articulated inertia {pivot!r}:"
+                      " it moves no mass or inertia and has no armature, so M(q) is singular")
+
+
 def _aba_velocities(model, motion, inertia, dq):
     """ABA pass 1, root to leaves: the bodies' velocities, velocity-product accelerations, rigid-body
     inertias and bias forces; returns ``(bias_acc, art, art_bias)``."""
@@ -658,10 +667,7 @@ def _aba_articulated(model, motion, bias_acc, art, art_bias, tau):
         U5 = B02 * s0 + B12 * s1 + B22 * s2 + C02 * s3 + C12 * s4 + C22 * s5
         D = s0 * U0 + s1 * U1 + s2 * U2 + s3 * U3 + s4 * U4 + s5 * U5 + arm[i]
         if not D > 0.0:
-            if D != D or D == math.inf:   # from a state or torque too large to compute with
-                raise OverflowError(f"forward_dynamics: joint {model.joint_names[i]!r}: articulated inertia {D!r}")
-            raise ValueError(f"forward_dynamics: joint {model.joint_names[i]!r} has articulated inertia {D!r}:"
-                             " it moves no mass or inertia and has no armature, so M(q) is singular")
+            raise _pivot_error(model, i, D)
         p0, p1, p2, p3, p4, p5 = art_bias[i]
         u = tau[i] - (s0 * p0 + s1 * p1 + s2 * p2 + s3 * p3 + s4 * p4 + s5 * p5)
         gain[i] = (U0, U1, U2, U3, U4, U5)
@@ -1064,10 +1070,7 @@ def _local_articulated(model, steps, bias_acc, art, art_bias, tau):
             D = A22 + arm[i]
             u = tau[i] - p2
         if not D > 0.0:
-            if D != D or D == math.inf:   # from a state or torque too large to compute with
-                raise OverflowError(f"forward_dynamics: joint {model.joint_names[i]!r}: articulated inertia {D!r}")
-            raise ValueError(f"forward_dynamics: joint {model.joint_names[i]!r} has articulated inertia {D!r}:"
-                             " it moves no mass or inertia and has no armature, so M(q) is singular")
+            raise _pivot_error(model, i, D)
         gain[i] = (U0, U1, U2, U3, U4, U5)
         pivot[i] = D
         drive[i] = u
@@ -1346,10 +1349,7 @@ def _ltdl_solve(model, matrix, rhs):
     for k in range(n - 1, -1, -1):
         d = h[k][k]
         if not d > 0.0:
-            if d != d or d == math.inf:   # from a state or torque too large to compute with
-                raise OverflowError(f"forward_dynamics: joint {model.joint_names[k]!r}: articulated inertia {d!r}")
-            raise ValueError(f"forward_dynamics: joint {model.joint_names[k]!r} has articulated inertia {d!r}:"
-                             " it moves no mass or inertia and has no armature, so M(q) is singular")
+            raise _pivot_error(model, k, d)
         r = 1.0 / d
         i = par[k]
         while i >= 0:

@@ -6,7 +6,7 @@ double and set ``err`` to the exception's code (first one wins) where their guar
 """
 import math
 
-from fmu_build.native.trace import Loop, Sym
+from fmu_build.native.trace import Loop, Sym, placeholder_index, placeholder_precision
 
 _INFIX = {"+": "+", "-": "-", "*": "*"}
 _COMPARE = {"<": "<", "<=": "<=", ">": ">", ">=": ">=", "==": "==", "!=": "!="}
@@ -202,14 +202,17 @@ def message(emitter, text, depth, trace):
             if piece:
                 emitter.line(f"rt_text_str(&text, {c_string(piece)});", depth + 1)
         else:
-            node = trace.nodes[int(piece)]
+            node, precision = trace.nodes[placeholder_index(piece)], placeholder_precision(piece)
+            if precision is not None:    # f"{x:.6g}"
+                emitter.line(f"rt_text_g(&text, v{node.index}, {precision});", depth + 1)
+                continue
             function = {"f": "rt_text_repr", "i": "rt_text_int", "b": "rt_text_bool"}[node.kind]
             emitter.line(f"{function}(&text, v{node.index});", depth + 1)
     return "text.text"
 
 
 def message_nodes(text, trace):
-    return [trace.nodes[int(piece)] for k, piece in enumerate(text.split("\x00")) if k % 2]
+    return [trace.nodes[placeholder_index(piece)] for k, piece in enumerate(text.split("\x00")) if k % 2]
 
 
 def _signature(node):

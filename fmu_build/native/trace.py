@@ -249,9 +249,9 @@ class Sym:
     __str__ = __repr__
 
     def __format__(self, spec):
-        if spec:
-            unsupported(f"the format {spec!r} of a traced value in a message (only {{x}} and {{x!r}})")
-        return self.trace.placeholder(self)
+        if spec and not (self.kind == "f" and spec == ".6g"):   # the inertia checks' (fmu_plant/robot_arm/model.py)
+            unsupported(f"the format {spec!r} of a traced value in a message (only {{x}}, {{x!r}} and {{x:.6g}})")
+        return self.trace.placeholder(self, spec)
 
     # ---- fmu_common.traceable hooks --------------------------------------------------------
     def traced_choose(self, if_true, if_false):
@@ -295,6 +295,16 @@ class Sym:
 
 
 _PLACEHOLDER = "\x00"
+
+
+def placeholder_index(piece):
+    """The node index of a placeholder's text (``12`` or ``12.6g``)."""
+    return int(piece.split(".")[0])
+
+
+def placeholder_precision(piece):
+    """The ``g`` format's precision of a placeholder's text (``12.6g``: 6), or None (its repr)."""
+    return int(piece.split(".")[1][:-1]) if "." in piece else None
 
 
 class Trace:
@@ -345,8 +355,9 @@ class Trace:
                 exc.native_routed = True
                 raise exc
 
-    def placeholder(self, node):
-        return f"{_PLACEHOLDER}{node.index}{_PLACEHOLDER}"
+    def placeholder(self, node, spec=""):
+        """``node`` in a message: its repr, or formatted with ``spec`` (``.6g``), at run time."""
+        return f"{_PLACEHOLDER}{node.index}{spec}{_PLACEHOLDER}"
 
     def select(self, cond, a, b):
         if isinstance(a, tuple) or isinstance(b, tuple):
@@ -393,13 +404,13 @@ class Trace:
             library = {os.path.abspath(sysconfig.get_paths()[key]) for key in ("stdlib", "platstdlib", "purelib", "platlib")}
             inside = not name.startswith(_HERE) and not any(name.startswith(path + os.sep) for path in library)
             if inside and linecache.getline(name, tb.tb_lineno).lstrip().startswith("raise"):
-                return re.sub(r"\\x00(\d+)\\x00", "\x00\\1\x00", repr(exc))
+                return re.sub(r"\\x00(\d+(?:\.\d+g)?)\\x00", "\x00\\1\x00", repr(exc))
         raise BuildError(f"{where}: the traced code raised {exc!r}, which is not a raise of the model's (is the code"
                          " outside the subset the native build supports, fmu_build/native/trace.py?)") from exc
 
     def log(self, level, text):
         """The model logs ``text`` (FMI status ``level``) here: where its guard holds and nothing raised before."""
-        nodes = [self.nodes[int(piece)] for k, piece in enumerate(text.split(_PLACEHOLDER)) if k % 2]
+        nodes = [self.nodes[placeholder_index(piece)] for k, piece in enumerate(text.split(_PLACEHOLDER)) if k % 2]
         self.make("log", (level, text, *nodes), "f", raises=True)
 
     def key(self, index):

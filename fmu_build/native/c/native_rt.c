@@ -90,6 +90,17 @@ void rt_text_int(RtText *t, double x) {
 
 void rt_text_bool(RtText *t, double x) { rt_text_str(t, x != 0.0 ? "True" : "False"); }
 
+/* Python's format(x, ".<precision>g") (f"{x:.6g}"): C's %.*g but for nan ("nan", whatever its sign) */
+void rt_text_g(RtText *t, double x, int precision) {
+    char out[64];
+    if (isnan(x)) {
+        rt_text_str(t, "nan");
+        return;
+    }
+    snprintf(out, sizeof out, "%.*g", precision, x);
+    rt_text_str(t, out);
+}
+
 /* ---- primitives: what has a data-dependent loop, the Python's operations in its order ---- */
 
 /* fmu_common/linalg.py's jacobi_eigenvalues: in = the n x n matrix by rows, tiny, max_sweeps; out = the

@@ -5,7 +5,7 @@ Errors are :class:`ValueError` naming the problem (shapes, symmetry, definitenes
 """
 import math
 
-from fmu_common.traceable import primitive
+from fmu_common.traceable import choose, primitive, traced
 
 __all__ = ["transpose", "matvec", "matmul", "identity", "cholesky", "cholesky_solve", "solve_spd",
            "inverse_spd", "symmetric_eigenvalues", "spectral_norm"]
@@ -151,10 +151,12 @@ def symmetric_eigenvalues(a, max_sweeps=60):
     n = _symmetric(a)
     m = [[0.5 * (a[i][j] + a[j][i]) for j in range(n)] for i in range(n)]
     norm = math.sqrt(sum(x * x for row in m for x in row))
-    if norm == 0.0:
+    if not traced(norm) and norm == 0.0:
         return [0.0] * n
     tiny = 1e-300 + norm * 1e-17
     *values, converged = jacobi_eigenvalues(m, tiny, max_sweeps)
+    if traced(norm):    # a select, not a fork of the build: the zero matrix's sweeps rotate nothing (converged)
+        values = [choose(norm == 0.0, lambda: 0.0, lambda v=v: v) for v in values]
     if not converged:
         raise ValueError(f"symmetric_eigenvalues: Jacobi did not converge in {max_sweeps} sweeps")
     return values

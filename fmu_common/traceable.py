@@ -7,6 +7,11 @@ their C) the value's own ``traced_choose`` / ``traced_repeat`` records a select 
 
 
 
+def traced(x):
+    """Whether ``x`` is a traced value (not a number): what ``isinstance(x, float)`` and ``float(x)`` refuse."""
+    return getattr(x, "traced_choose", None) is not None
+
+
 def choose(condition, if_true, if_false):
     """``if_true() if condition else if_false()`` (only the branch taken is evaluated)."""
     traced = getattr(condition, "traced_choose", None)     # any other value: a number (numpy's too)

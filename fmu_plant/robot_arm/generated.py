@@ -32,8 +32,13 @@ def local_entries(entry, turn):
     """Which entries of a body's inertia about its own frame's origin (frames.body_inertia:
     ``h = m c`` and ``J`` about the origin, 3 + 6), in its frame turned by ``turn``, may be non-zero for
     some mass and inertia of its structure; ``entry`` is the body's entry of ``model.kinematic_tree``."""
-    c = [x != 0.0 for x in entry[15:18]]
-    i = [x != 0.0 for x in entry[18:24]]
+    return _local_entries(entry[15:18], tuple(x != 0.0 for x in entry[18:24]), turn)
+
+
+def _local_entries(com, inertia_nonzero, turn):
+    """:func:`local_entries` of a body with centre of mass ``com`` and these non-zero inertia entries."""
+    c = [x != 0.0 for x in com]
+    i = list(inertia_nonzero)
     if turn != 0.0:        # x and y mix
         c[0] = c[1] = c[0] or c[1]
         i[0] = i[1] = i[3] = i[0] or i[1] or i[3]
@@ -61,17 +66,29 @@ def _local_names(i):
     return (f"h{i}x", f"h{i}y", f"h{i}z") + tuple(f"J{i}{axes}" for axes in _INERTIA)
 
 
-def parameter_values(model):
-    """``p`` for ``model``, in the order of :func:`parameter_names` (computed once, when bound)."""
+def parameter_values(model, shape=None):
+    """``p`` for ``model``, in the order of :func:`parameter_names` (computed once, when bound);
+    ``shape``: its :func:`structure` (known equal: the entries it says are zero are left out
+    without looking at them, so a traced model's ``p`` is straight-line code)."""
+    shape = structure(model) if shape is None else shape
     values = []
-    for e in model.kinematic_tree:
+    for e, s in zip(model.kinematic_tree, shape):
         values.append(e[14])
-        values.extend(x for x in e[18:24] if x != 0.0)
+        values.extend(x for x, used in zip(e[18:24], s[4]) if used)
     values += list(model.armature) + list(model.base_acceleration[3:])
-    for e, turn in zip(model.kinematic_tree, turns(model)):
+    for e, s, turn in zip(model.kinematic_tree, shape, turns(model)):
         local = body_inertia(e[14], *turned_body(e[15:24], turn))
-        values.extend(x for x, used in zip(local[1:], local_entries(e, turn)) if used)
+        values.extend(x for x, used in zip(local[1:], _local_entries(s[3], s[4], turn)) if used)
     return tuple(values)
+
+
+def same_structure(model, shape):
+    """``structure(model) == shape`` as one conjunction of its entries (on a traced model, one fork
+    of the native build, not one per entry)."""
+    def flat(entries):
+        return [x for e in entries for x in (e[0], e[1], *e[2], *e[3], *e[4], e[5])]
+    mine, theirs = flat(structure(model)), flat(shape)
+    return len(mine) == len(theirs) and all(a == b for a, b in zip(mine, theirs))
 
 
 def bind(model, generated):
@@ -80,9 +97,9 @@ def bind(model, generated):
     was generated for another structure (then use the generic algorithms). A singular M(q) or a state too
     large to compute with (a non-finite q'') raises the generic forward dynamics' error."""
     shape, forward, both = generated
-    if structure(model) != shape:
+    if not same_structure(model, shape):
         return None
-    p = parameter_values(model)
+    p = parameter_values(model, shape)
 
     def forward_dynamics(q, dq, tau):
         ddq = forward(q, dq, tau, p)

@@ -11,6 +11,7 @@ every quantity is in the base frame.
 """
 import math
 
+from fmu_common.traceable import choose
 from fmu_plant.robot_arm.frames import exact
 
 #: a joint's motion subspace in its own body's frame, whose z is the joint's axis
@@ -78,7 +79,9 @@ def base_frame_kinematics(model, q):
         xx = hx * gx
         yy = hy * gy
         zz = hz * gz
-        if rotational:
+        # a select, not an if: on a traced model (fmu_build.native) the flag is traced and an if would fork
+        # the build once per body; on numbers exactly the branch the flag takes
+        def turned():
             t00 = r00 * ixx + r01 * ixy + p02 * ixz
             t01 = r00 * ixy + r01 * iyy + p02 * iyz
             t02 = r00 * ixz + r01 * iyz + p02 * izz
@@ -88,15 +91,18 @@ def base_frame_kinematics(model, q):
             t20 = r20 * ixx + r21 * ixy + p22 * ixz
             t21 = r20 * ixy + r21 * iyy + p22 * iyz
             t22 = r20 * ixz + r21 * iyz + p22 * izz
-            inertia[i] = (m, hx, hy, hz,
-                          t00 * r00 + t01 * r01 + t02 * p02 + yy + zz,
-                          t00 * r10 + t01 * r11 + t02 * p12 - hx * gy,
-                          t00 * r20 + t01 * r21 + t02 * p22 - hx * gz,
-                          t10 * r10 + t11 * r11 + t12 * p12 + xx + zz,
-                          t10 * r20 + t11 * r21 + t12 * p22 - hy * gz,
-                          t20 * r20 + t21 * r21 + t22 * p22 + xx + yy)
-        else:
-            inertia[i] = (m, hx, hy, hz, yy + zz, -hx * gy, -hx * gz, xx + zz, -hy * gz, xx + yy)
+            return (m, hx, hy, hz,
+                    t00 * r00 + t01 * r01 + t02 * p02 + yy + zz,
+                    t00 * r10 + t01 * r11 + t02 * p12 - hx * gy,
+                    t00 * r20 + t01 * r21 + t02 * p22 - hx * gz,
+                    t10 * r10 + t11 * r11 + t12 * p12 + xx + zz,
+                    t10 * r20 + t11 * r21 + t12 * p22 - hy * gz,
+                    t20 * r20 + t21 * r21 + t22 * p22 + xx + yy)
+
+        def point():
+            return (m, hx, hy, hz, yy + zz, -hx * gy, -hx * gz, xx + zz, -hy * gz, xx + yy)
+
+        inertia[i] = choose(rotational, turned, point)
         i += 1
     return motion, inertia, None
 

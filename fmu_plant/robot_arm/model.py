@@ -10,6 +10,8 @@ units.  Conventions: docs/robots.md ("The robot model in the code").  Standard l
 import copy
 import math
 
+from fmu_common.traceable import choose, traced
+
 from fmu_plant.robot_arm.frames import (axis_frame, body_inertia, mat3_mul, mat3_t, mat3_vec, turned_body,
                                         turned_body_frames)
 
@@ -27,10 +29,11 @@ def inertia_problem(inertia, tolerance=_INERTIA_TOLERANCE):
     flat = [x for row in inertia for x in row]
     if len(inertia) != 3 or any(len(row) != 3 for row in inertia):
         return "the inertia tensor is not 3 x 3"
-    if not all(isinstance(x, (int, float)) and math.isfinite(x) for x in flat):
+    if not all((traced(x) or isinstance(x, (int, float))) and math.isfinite(x) for x in flat):
         return "the inertia tensor has an entry that is not a finite number"
     scale = max(abs(x) for x in flat)
-    if scale == 0.0:
+    # a zero inertia is fine; so say the checks below, but an if on a traced scale would fork the build
+    if not traced(scale) and scale == 0.0:
         return None
     for i in range(3):
         for j in range(i):
@@ -48,9 +51,11 @@ def inertia_problem(inertia, tolerance=_INERTIA_TOLERANCE):
 
 
 def _number(value, where, minimum=None):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    # a traced value (fmu_build.native: a parameter) is a float; it is checked as one
+    if not traced(value) and (isinstance(value, bool) or not isinstance(value, (int, float))) \
+            or not math.isfinite(value):
         raise ValueError(f"{where}: expected a finite number, got {value!r}")
-    value = float(value)
+    value = value if traced(value) else float(value)
     if minimum is not None and value < minimum:
         raise ValueError(f"{where}: must be >= {minimum}, got {value!r}")
     return value
@@ -278,10 +283,10 @@ def with_parameters(model, masses=None, mass_scale=None, armature=None, gravity=
 
     def set_mass(body, new):
         new = _number(new, f"mass of body {body['name']!r}", 0.0)
-        old = body["mass"]
-        if old > 0.0:
-            ratio = new / old
-            body["inertia"] = [[x * ratio for x in row] for row in body["inertia"]]
+        old, inertia = body["mass"], body["inertia"]
+        # a select, not an if: a traced mass (fmu_build.native) scales alike; new / old only where old > 0
+        body["inertia"] = [[choose(old > 0.0, lambda x=x: x * (new / old), lambda x=x: x) for x in row]
+                           for row in inertia]
         body["mass"] = new
 
     if masses is not None:

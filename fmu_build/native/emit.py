@@ -253,11 +253,13 @@ def emit_paths(paths, inputs, ending, roots, depth=1):
         truth = first.decisions[k][1]
         taken = [p for p in group if p.decisions[k][3]]
         other = [p for p in group if not p.decisions[k][3]]
-        emitter.line(f"if (v{truth.index} != 0.0) {{  /* {first.decisions[k][2]} */", depth)
-        tree(taken, k + 1, end, depth + 1)
-        emitter.line("} else {", depth)
-        tree(other, k + 1, end, depth + 1)
+        # every path ends with a return: the side with fewer paths (a check's error) goes in the if and
+        # the other follows it at the same depth, so that a run of checks does not nest ever deeper
+        inside, after, test = (taken, other, "!=") if len(taken) <= len(other) else (other, taken, "==")
+        emitter.line(f"if (v{truth.index} {test} 0.0) {{  /* {first.decisions[k][2]} */", depth)
+        tree(inside, k + 1, end, depth + 1)
         emitter.line("}", depth)
+        tree(after, k + 1, end, depth)
 
     tree(paths, 0, 0, depth)
     return emitter.lines

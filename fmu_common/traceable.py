@@ -20,6 +20,14 @@ def choose(condition, if_true, if_false):
     return traced(if_true, if_false)
 
 
+def select(condition, if_true, if_false):
+    """``if_true if condition else if_false`` (both already computed: a C select, not a fork)."""
+    traced = getattr(condition, "traced_select", None)
+    if traced is None:
+        return if_true if condition else if_false
+    return traced(if_true, if_false)
+
+
 def repeat(n, body, carry):
     """``for i in range(n): carry = body(i, *carry)``; returns the last ``carry`` (a tuple)."""
     traced = getattr(n, "traced_repeat", None)

@@ -49,13 +49,14 @@ def test_both_forward_dynamics_codegen_chooses_from_match_pinocchio(name):
     p = generated.parameter_values(model)
     for builder in (codegen._forward_dynamics, codegen._forward_dynamics_by_solve):
         namespace = {}
-        exec(compile("from math import cos, sin\n" + codegen._function("forward_dynamics", "a test", model, builder)[0],
+        exec(compile(codegen.IMPORTS + codegen._function("forward_dynamics", "a test", model, builder)[0],
                      "<generated>", "exec"), namespace)
         forward = namespace["forward_dynamics"]
         for q, dq, _, tau in states(model, np.random.default_rng(14), count=10):
             q, dq, tau = list(q), list(dq), list(tau)
-            assert relative_error(forward(q, dq, tau, p), reference.aba(q, dq, tau)) <= AGREEMENT
-        assert forward([0.1] * model.n, [0.0] * model.n, [0.0] * model.n, (0.0,) * len(p)) is None   # D = 0
+            ok, ddq = forward(q, dq, tau, p)
+            assert ok and relative_error(ddq, reference.aba(q, dq, tau)) <= AGREEMENT
+        assert forward([0.1] * model.n, [0.0] * model.n, [0.0] * model.n, (0.0,) * len(p))[0] is False   # D = 0
     chosen = codegen.generate(model, "a test")
     assert "M = L^T D L);" in chosen.split("def forward_dynamics")[1].split("\n")[1]
     assert codegen._size(model, codegen._forward_dynamics_by_solve) < codegen._size(model, codegen._forward_dynamics)
@@ -204,10 +205,13 @@ def test_the_generated_code_computes_each_operation_once_and_names_only_what_is_
         body = functions[function].body
         arguments = {t.id for s in body[1:] if isinstance(s, ast.Assign) and isinstance(s.value, ast.Name)
                      for t in (s.targets[0].elts if isinstance(s.targets[0], ast.Tuple) else s.targets)}
+        # a pivot's check: ok = select(ok, t > bound, False); t = select(ok, t, 1.0)
+        checks = [s for s in body if isinstance(s, ast.Assign) and (isinstance(s.value, ast.Constant) or (
+            isinstance(s.value, ast.Call) and s.value.func.id == "select"))]
         named = [s for s in body if isinstance(s, ast.Assign) and isinstance(s.targets[0], ast.Name)
-                 and not isinstance(s.value, ast.Name) and s.targets[0].id not in arguments]
+                 and not isinstance(s.value, ast.Name) and s.targets[0].id not in arguments and s not in checks]
         assert len(named) == count, function
-        checked = {s.test.operand.left.id for s in body if isinstance(s, ast.If)}
+        checked = {s.targets[0].id for s in checks} - {"ok"}
         loads = {}
         for node in ast.walk(functions[function]):
             if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Load):
@@ -216,9 +220,9 @@ def test_the_generated_code_computes_each_operation_once_and_names_only_what_is_
         for s in named:
             target = s.targets[0].id
             trig = isinstance(s.value, ast.Call)
-            uses = loads.get(target, 0) - (target in checked)
+            uses = loads.get(target, 0) - 2 * (target in checked)
             assert uses >= 2 or target in returned or target in checked or trig, (function, target, uses)
-        operations = [ast.dump(n) for s in body for n in ast.walk(s)
+        operations = [ast.dump(n) for s in body if s not in checks for n in ast.walk(s)
                       if isinstance(n, (ast.BinOp, ast.UnaryOp, ast.Call))
                       and not (isinstance(n, ast.UnaryOp) and isinstance(n.operand, ast.Constant))]
         repeated = {d for d in operations if operations.count(d) > 1}
@@ -295,20 +299,23 @@ def test_any_traced_result_becomes_code_that_computes_it():
 
     text, _ = codegen._function("forward_dynamics", "a test", model, builder)
     namespace = {}
-    exec(compile("from math import cos, sin\n" + text, "<test>", "exec"), namespace)
+    exec(compile(codegen.IMPORTS + text, "<test>", "exec"), namespace)
     q, dq, tau = [0.3, -1.7], [0.2, 0.9], [2.5, -1.0]
     p = generated.parameter_values(model)
-    assert namespace["forward_dynamics"](q, dq, tau, p) == [-(0.3 * -1.7), -(0.3 * -1.7) * 2.5 + 0.9, -(0.3 * -1.7)]
+    assert namespace["forward_dynamics"](q, dq, tau, p) == (True, [-(0.3 * -1.7), -(0.3 * -1.7) * 2.5 + 0.9, -(0.3 * -1.7)])
 
 
 def test_where_the_generated_code_gives_up_the_generic_algorithm_answers():
-    # bind's contract: where the generated forward dynamics returns None (its check of an articulated
-    # inertia failed), q'' is the generic forward dynamics', for the same q, q', tau
+    # bind's contract: where the generated forward dynamics is not ok (its check of an articulated
+    # inertia failed) or not finite, q'' is the generic forward dynamics', for the same q, q', tau
     _, model = robot("paper")
     structure, _, both = compiled(model)
-    forward, _ = generated.bind(model, (structure, lambda q, dq, tau, p: None, both))
     q, dq, tau = [0.3, -0.4], [1.5, -2.0], [4.0, 7.0]
-    assert forward(q, dq, tau) == aba.forward_dynamics(model, q, dq, tau)
+    for answer in ((False, [1.0, 2.0]), (True, [1.0, math.inf]), (True, [math.nan, 0.0])):
+        forward, _ = generated.bind(model, (structure, lambda q, dq, tau, p, answer=answer: answer, both))
+        assert forward(q, dq, tau) == aba.forward_dynamics(model, q, dq, tau), answer
+    forward, _ = generated.bind(model, (structure, lambda q, dq, tau, p: (True, [1.0, -2.0]), both))
+    assert forward(q, dq, tau) == [1.0, -2.0]
 
 
 @pytest.mark.parametrize("inertia", [[[0.0, 0.0, 0.0], [0.0, 0.02, 0.0], [0.0, 0.0, 0.02]],     # a rod along x
@@ -357,7 +364,8 @@ def test_the_size_codegen_chooses_by_is_the_number_of_operations_in_the_code(nam
                               ("forward_dynamics", codegen._forward_dynamics_by_solve),
                               ("mass_matrix_and_bias", codegen._mass_matrix_and_bias)):
         tree = ast.parse(codegen._function(function, "a test", model, builder)[0])
-        operations = [n for n in ast.walk(tree) if isinstance(n, (ast.BinOp, ast.Call))
+        operations = [n for n in ast.walk(tree) if isinstance(n, ast.BinOp)
+                      or (isinstance(n, ast.Call) and n.func.id != "select")   # a pivot's check, not an operation
                       or (isinstance(n, ast.UnaryOp) and isinstance(n.op, ast.USub)
                           and not isinstance(n.operand, ast.Constant))]
         assert codegen._size(model, builder) == len(operations), builder.__name__

@@ -414,12 +414,18 @@ def test_a_native_build_is_the_same_bytes_from_any_folder(tmp_path):
 
 
 def test_a_model_that_fails_on_every_traced_run_is_not_built(tmp_path):
-    # the UR5 arm's parameter check refuses a value that is not a Python number: traced, every run of
-    # its initialisation raised, and an FMU that fails at every call was built as if it were the model
-    from ansftsmc.robots import ROBOT_DIR, build_robot
-    failed = {}
-    built = build_robot(ROBOT_DIR / "ur5.urdf", tmp_path, name="UR5", native=True, suffixes=("Arm", "Trajectory"),
-                        log=lambda *_: None, on_error=lambda name, error: failed.setdefault(name, str(error)))
-    assert list(built) == ["UR5_Trajectory"] and list(failed) == ["UR5_Arm"]
-    assert failed["UR5_Arm"].startswith("UR5_Arm: every run of its initialisation on traced values ends in an error")
-    assert "shoulder_link" in failed["UR5_Arm"] and not (tmp_path / "UR5_Arm.fmu").exists()
+    # tests/models/strict_model.py refuses a parameter that is not a Python float: traced, every run of its
+    # initialisation raises, and an FMU that fails at every call would be built as if it were the model
+    from pathlib import Path
+    from ansftsmc.build import ROOT
+    from fmu_build.errors import BuildError
+
+    roots = (Path(__file__).resolve().parent / "models", ROOT)
+    with pytest.raises(BuildError) as caught:
+        build_fmu("Strict", tmp_path, module="strict_model", class_name="Strict", roots=roots, force=True,
+                  log=lambda *_: None, native=True)
+    assert str(caught.value).startswith("Strict: every run of its initialisation on traced values ends in an error")
+    assert "k must be a float" in str(caught.value) and not (tmp_path / "Strict.fmu").exists()
+    python = build_fmu("Strict", tmp_path / "python", module="strict_model", class_name="Strict", roots=roots,
+                       force=True, log=lambda *_: None, self_contained=False)
+    assert python.exists()     # the Python FMU of the same model is fine

@@ -20,7 +20,7 @@ from fmu_build import archive
 from fmu_build.errors import BuildError
 from fmu_build.native import platforms as native_platforms
 from fmu_build.native.compiler import C_DIR
-from fmu_build.native.emit import c_string, emit_paths, literal, message, message_nodes, value
+from fmu_build.native.emit import c_string, emit_paths, literal, message, message_nodes, parameter_nodes, value
 from fmu_build.native.trace import EXCEPTIONS, Failed, Sym, explore
 
 RUNTIME = "Native C: needs only libc and libm on the target (no Python)."
@@ -174,9 +174,10 @@ class _Model:
                     trace.ending = ("problems", list(problems))
                     return
                 instance.read_parameters()
+                trace.mark()
                 if entry == "init":
                     instance.compute_initial_outputs()
-                else:
+                elif entry == "step":
                     instance.step(trace.input("t", 0), trace.input("h", 0))
                 trace.ending = ("ok", self._writes(trace))
             except (FmuError, Failed):
@@ -191,7 +192,7 @@ class _Model:
             if discrete != (instance._values["Integer"], instance._values["Boolean"]):
                 raise BuildError(f"{type(instance).__name__}: traced code changed an Integer or Boolean value")
         paths = explore(run, modules=(sys.modules.get(self.cls.__module__),))   # its own module's math, too
-        if entry != "extra" and all(p.ending[0] in ("fail", "raise") for p in paths):
+        if entry in ("init", "step") and all(p.ending[0] in ("fail", "raise") for p in paths):
             # no model fails on every input: the traced values made it (a type check, float() of one)
             text = re.sub("\x00[0-9]+\x00", "<traced value>", str(paths[0].ending[1]))
             raise BuildError(f"{self.cls.__name__}: every run of its {'initialisation' if entry == 'init' else 'step'}"
@@ -240,13 +241,79 @@ def _roots(trace):
     return nodes
 
 
-SIGNATURES = {"init": "NativeInstance *c", "step": "NativeInstance *c, double t, double h", "extra": "NativeInstance *c"}
+SIGNATURES = {"params": "NativeInstance *c", "init": "NativeInstance *c", "step": "NativeInstance *c, double t, double h",
+              "extra": "NativeInstance *c"}
 
 
 def _function(name, entry, paths):
     body = emit_paths(paths, _inputs, _ending, _roots)
     unused = ["    (void)c;"] + (["    (void)t;", "    (void)h;"] if entry == "step" else [])
     return "\n".join([f"static int {name}({SIGNATURES[entry]}) {{", "    int err = 0;", *unused, *body, "}", ""])
+
+
+class _Kept:
+    """What read_parameters() computes that the init and step read, per outcome of its decisions (its
+    paths): kept in ``c->kept`` by the params function, loaded by the others (``c->parameter_path``)."""
+
+    def __init__(self, params, others):
+        self.ids = {p.parameter_path(): k for k, p in enumerate(q for q in params if q.ending[0] == "ok")}
+        self.nodes = {path: {} for path in self.ids}
+        for trace in others:
+            key = trace.parameter_path()
+            if key is None:
+                continue    # read_parameters failed: the params function said so, the others are not called
+            if key not in self.ids:
+                raise BuildError("internal: read_parameters() took other paths in the init or step than alone")
+            self.nodes[key].update(parameter_nodes(trace, _roots))
+        self.slots = {key: sorted(i for i, x in nodes.items() if x.op != "input") for key, nodes in self.nodes.items()}
+        self.size = max([len(slots) for slots in self.slots.values()] + [0])
+
+
+def _params_function(name, paths, kept):
+    def ending(emitter, trace, depth):
+        if trace.ending[0] == "ok":
+            key = trace.parameter_path()
+            emitter.line("if (err) return err;", depth)
+            for slot, index in enumerate(kept.slots[key]):
+                emitter.line(f"c->kept[{slot}] = v{index};", depth)
+            emitter.line(f"c->parameter_path = {kept.ids[key]};", depth)
+        _ending(emitter, trace, depth)
+
+    def roots(trace):
+        key = trace.parameter_path()
+        return _roots(trace) + ([trace.nodes[i] for i in kept.slots[key]] if trace.ending[0] == "ok" else [])
+    body = emit_paths(paths, _inputs, ending, roots)
+    return "\n".join([f"static int {name}(NativeInstance *c) {{", "    int err = 0;", "    (void)c;", *body, "}", ""])
+
+
+def _kept_function(name, entry, paths, kept):
+    """The init or step: from where read_parameters() returned, on what the params function kept."""
+    lines = [f"static int {name}({SIGNATURES[entry]}) {{"] + (["    (void)t;", "    (void)h;"] if entry == "step" else [])
+    lines.append("    switch (c->parameter_path) {")
+    for key, k in kept.ids.items():
+        group = [p for p in paths if p.parameter_path() == key]
+        lines.append(f"    case {k}: {{")
+        lines.append("        int err = 0;")
+        needed = {}
+        for trace in group:
+            needed.update(parameter_nodes(trace, _roots))
+        for index in sorted(needed):
+            x = needed[index]
+            source = _inputs(*x.args) if x.op == "input" else f"c->kept[{kept.slots[key].index(index)}]"
+            lines.append(f"        const double v{index} = {source};")
+            lines.append(f"        (void)v{index};")
+        if group:
+            position, _, decided = group[0].boundary
+            lines.extend(emit_paths(group, _inputs, _ending, _roots, depth=2, start=(decided, position)))
+        else:
+            lines.append("        return 0;")
+        lines.append("    }")
+    lines.append("    default:")
+    lines.append('        native_fail(c, "internal: the parameters were not read");')
+    lines.append("        return -1;")
+    lines.append("    }")
+    lines.append("}")
+    return "\n".join(lines) + "\n"
 
 
 def _interval_fields(interval):
@@ -264,17 +331,22 @@ def generate_model_c(model_class, guid):
     name = instance.modelName
     out = [f"/* {name}: generated by fmu_build.native from the model's Python ({model_class.__module__}); do not edit. */",
            "#include <math.h>", "#include <stddef.h>", '#include "native_model.h"', '#include "native_rt.h"', ""]
-    functions, tables = {}, {}
-    for entry in ("init", "step", "extra"):
-        table = []
-        for combination in model.combinations:
-            paths = model.trace(entry, combination)
-            text = _function("NAME", entry, paths)
+    functions, tables, kept_size = {}, {entry: [] for entry in ("params", "init", "step", "extra")}, 0
+    for combination in model.combinations:
+        traced = {entry: model.trace(entry, combination) for entry in ("params", "init", "step", "extra")}
+        kept = _Kept(traced["params"], traced["init"] + traced["step"])
+        kept_size = max(kept_size, kept.size)
+        for entry, paths in traced.items():
+            if entry == "params":
+                text = _params_function("NAME", paths, kept)
+            elif entry == "extra":
+                text = _function("NAME", entry, paths)
+            else:
+                text = _kept_function("NAME", entry, paths, kept)
             if text not in functions:
                 functions[text] = f"{entry}_{len([t for t in functions.values() if t.startswith(entry)])}"
                 out.append(text.replace("static int NAME(", f"static int {functions[text]}(", 1))
-            table.append(functions[text])
-        tables[entry] = table
+            tables[entry].append(functions[text])
     varying = [entry for entry, table in tables.items() if len(set(table)) > 1]
     if varying:
         # the combination's index from the Integer and Boolean values (-1: none of them; cannot pass the checks)
@@ -293,8 +365,11 @@ def generate_model_c(model_class, guid):
         out.append("}")
         out.append("")
     no_variant = c_string(f"{name}: Integer or Boolean values that are not one of its valid combinations")
-    for entry, arguments in (("init", "c"), ("step", "c, t, h"), ("extra", "c")):
+    for entry, arguments in (("params", "c"), ("init", "c"), ("step", "c, t, h"), ("extra", "c")):
         out.append(f"static int {entry}_entry({SIGNATURES[entry]}) {{")
+        if entry == "init":   # read_parameters(), then compute_initial_outputs() on what it keeps
+            out.append("    int result = params_entry(c);")
+            out.append("    if (result != 0) return result;")
         if entry not in varying:   # one function for every combination (for values not checked yet, too)
             out.append(f"    return {tables[entry][0]}({arguments});")
             out.append("}")
@@ -325,7 +400,8 @@ def generate_model_c(model_class, guid):
                + ", ".join(c_string(EXCEPTIONS[k]) for k in sorted(EXCEPTIONS)) + "};")
     out.append(f"const NativeModel native_model = {{{c_string(name)}, {c_string(guid)}, {len(values['Real'])},"
                f" {len(values['Integer'])}, {len(values['Boolean'])}, {model.n_state}, {len(instance.variables)},"
-               " real_start, integer_start, boolean_start, state_start, variables, init_entry, step_entry, extra_entry};")
+               f" real_start, integer_start, boolean_start, state_start, variables, {kept_size}, params_entry, init_entry,"
+               " step_entry, extra_entry};")
     return "\n".join(out) + "\n", instance
 
 

@@ -6,7 +6,7 @@ double and set ``err`` to the exception's code (first one wins) where their guar
 """
 import math
 
-from fmu_build.native.trace import Loop, Sym, placeholder_index, placeholder_precision
+from fmu_build.native.trace import BuildError, Loop, LoopEnd, LoopStart, Sym, placeholder_index, placeholder_precision
 
 _INFIX = {"+": "+", "-": "-", "*": "*"}
 _COMPARE = {"<": "<", "<=": "<=", ">": ">", ">=": ">=", "==": "==", "!=": "!="}
@@ -103,25 +103,27 @@ class Emitter:
         self.lines.append(self.indent * depth + text)
 
     def statements(self, statements, depth):
+        """The C of a piece of a path's stream, from ``depth``; returns the depth it ends at (inside
+        a loop's body when the piece enters it)."""
         for node in statements:
-            if isinstance(node, Loop):
-                self.loop(node, depth)
+            if isinstance(node, LoopStart):
+                loop = node.loop
+                for phi, init in zip(loop.phis, loop.inits):
+                    self.line(f"double v{phi.index} = {value(init)};", depth)
+                i = f"v{loop.index.index}"
+                self.line(f"for (double {i} = 0.0; {i} < {value(loop.n)}; {i} += 1.0) {{", depth)
+                depth += 1
+            elif isinstance(node, LoopEnd):
+                loop = node.loop
+                for k, result in enumerate(loop.results):
+                    self.line(f"const double next{k} = {value(result)};", depth)
+                for k, phi in enumerate(loop.phis):
+                    self.line(f"v{phi.index} = next{k};", depth)
+                depth -= 1
+                self.line("}", depth)
             else:
                 self.node(node, depth)
-
-    def loop(self, loop, depth):
-        if (self.trace.key(loop.index.index), "loop") not in self.used.nodes:
-            return
-        for phi, init in zip(loop.phis, loop.inits):
-            self.line(f"double v{phi.index} = {value(init)};", depth)
-        i = f"v{loop.index.index}"
-        self.line(f"for (double {i} = 0.0; {i} < {value(loop.n)}; {i} += 1.0) {{", depth)
-        self.statements(loop.block, depth + 1)
-        for k, result in enumerate(loop.results):
-            self.line(f"const double next{k} = {value(result)};", depth + 1)
-        for k, phi in enumerate(loop.phis):
-            self.line(f"v{phi.index} = next{k};", depth + 1)
-        self.line("}", depth)
+        return depth
 
     def node(self, x, depth):
         if x.op in ("phi", "index"):
@@ -216,21 +218,83 @@ def message_nodes(text, trace):
 
 
 def _signature(node):
-    if isinstance(node, Loop):
-        return ("loop", len(node.block))
+    if isinstance(node, (LoopStart, LoopEnd)):
+        return (type(node).__name__, node.loop.index.index)
     return (node.index, node.op, node.kind, tuple(a.index if isinstance(a, Sym) else repr(a) for a in node.args
                                                 if not isinstance(a, Loop)), node.guard is not None)
 
 
-def emit_paths(paths, inputs, ending, roots, depth=1):
+def _condition(decision, value):
+    """C that is true where a path with ``value`` at ``decision`` goes: its guards (the choose()
+    branches it is inside) hold and its truth node is ``value``."""
+    _, truth, _, _, guards = decision
+    terms = [f"v{c.index} {'!=' if polarity else '=='} 0.0" for c, polarity in guards]
+    terms.append(f"v{truth.index} {'!=' if value else '=='} 0.0")
+    return " && ".join(f"({t})" for t in terms) if len(terms) > 1 else terms[0]
+
+
+def _open_loop(stream, end):
+    """The index node of the innermost loop whose body ``stream[:end]`` is in, or None."""
+    open_loops = []
+    for statement in stream[:end]:
+        if isinstance(statement, LoopStart):
+            open_loops.append(statement.loop.index.index)
+        elif isinstance(statement, LoopEnd):
+            open_loops.pop()
+    return open_loops[-1] if open_loops else None
+
+
+def _runs_to_end_of(path, loop, start):
+    """Whether ``path`` goes on to the end of the body of the loop with index node ``loop``."""
+    return any(isinstance(s, LoopEnd) and s.loop.index.index == loop for s in path.stream[start:])
+
+
+def parameter_nodes(trace, roots):
+    """The nodes computed before ``trace.boundary`` (by read_parameters) that the rest of the path reads:
+    what the native FMU keeps between calls (the Python FMU's attributes)."""
+    position, count, decided = trace.boundary
+    found = {}
+
+    def read(x):
+        if isinstance(x, Sym) and x.index <= count:
+            found[x.index] = x
+    for statement in trace.stream[position:]:
+        if isinstance(statement, LoopStart):
+            read(statement.loop.n)
+            for x in statement.loop.inits:
+                read(x)
+        elif isinstance(statement, LoopEnd):
+            for x in statement.loop.results:
+                read(x)
+        else:
+            if statement.op not in ("input", "loopout"):
+                for a in statement.args:
+                    read(a)
+            for c, _ in statement.guard or ():
+                read(c)
+    for _, truth, _, _, guards in trace.decisions[decided:]:
+        read(truth)
+        for c, _ in guards:
+            read(c)
+    for x in roots(trace):
+        read(x)
+    return found
+
+
+def emit_paths(paths, inputs, ending, roots, depth=1, start=(0, 0)):
     """C statements for the traced ``paths`` of one function (:func:`fmu_build.native.trace.explore`):
-    the shared prefix once, each fork an ``if``; ``ending(emitter, trace, depth)`` writes a path's end,
-    ``roots(trace)`` lists the values that end reads."""
+    the shared prefix once, each fork an ``if`` whose side with fewer paths is inside it and the
+    other follows (every path ends with a return); ``ending(emitter, trace, depth)`` writes a path's
+    end, ``roots(trace)`` lists the values that end reads; ``start``: (decision, stream position) the
+    paths are emitted from (the same for all; what comes before is the caller's).  A fork inside a loop's body is a check:
+    the side that leaves the call goes inside the ``if``, the one that runs the body on after it."""
     used = Used()
     for trace in paths:
         used.statements(trace.root, trace)
-        for _, truth, _, _ in trace.decisions:
+        for _, truth, _, _, guards in trace.decisions:
             used.need(truth, trace)
+            for c, _ in guards:
+                used.need(c, trace)
         for x in roots(trace):
             used.need(x, trace)
     emitter = Emitter(inputs, used)
@@ -238,28 +302,38 @@ def emit_paths(paths, inputs, ending, roots, depth=1):
     def tree(group, k, start, depth):
         first = group[0]
         emitter.trace = first
-        end = first.decisions[k][0] if k < len(first.decisions) else len(first.root)
-        segment = first.root[start:end]
+        end = first.decisions[k][0] if k < len(first.decisions) else len(first.stream)
+        segment = first.stream[start:end]
         for other in group[1:]:
-            if [_signature(n) for n in other.root[start:end]] != [_signature(n) for n in segment]:
+            if [_signature(n) for n in other.stream[start:end]] != [_signature(n) for n in segment]:
                 raise RuntimeError("the traced code did not do the same operations on two runs with the same"
                                    " decisions (is it deterministic?)")
-        emitter.statements(segment, depth)
+        for statement in segment:
+            if isinstance(statement, LoopStart) and \
+                    not any(_runs_to_end_of(p, statement.loop.index.index, start) for p in group):
+                raise BuildError(f"a repeat() body that raises whatever the values (at {first.decisions[k][2]})")
+        depth = emitter.statements(segment, depth)
         if k == len(first.decisions):
             if len(group) != 1:
                 raise RuntimeError("internal: paths with the same decisions")
             ending(emitter, first, depth)
             return
-        truth = first.decisions[k][1]
+        decision = first.decisions[k]
         taken = [p for p in group if p.decisions[k][3]]
         other = [p for p in group if not p.decisions[k][3]]
-        # every path ends with a return: the side with fewer paths (a check's error) goes in the if and
-        # the other follows it at the same depth, so that a run of checks does not nest ever deeper
-        inside, after, test = (taken, other, "!=") if len(taken) <= len(other) else (other, taken, "==")
-        emitter.line(f"if (v{truth.index} {test} 0.0) {{  /* {first.decisions[k][2]} */", depth)
+        inside, after, value = (taken, other, True) if len(taken) <= len(other) else (other, taken, False)
+        loop = _open_loop(first.stream, end)
+        if loop is not None:    # in a loop's body: the side that runs the body on follows the if
+            goes_on = [any(_runs_to_end_of(p, loop, end) for p in side) for side in (inside, after)]
+            if all(goes_on):
+                raise BuildError(f"{decision[2]}: a data-dependent branch inside a repeat() body (only a check"
+                                 " whose one side ends the call with an error is supported there)")
+            if goes_on[0]:
+                inside, after, value = after, inside, not value
+        emitter.line(f"if ({_condition(decision, value)}) {{  /* {decision[2]} */", depth)
         tree(inside, k + 1, end, depth + 1)
         emitter.line("}", depth)
         tree(after, k + 1, end, depth)
 
-    tree(paths, 0, 0, depth)
+    tree(paths, start[0], start[1], depth)
     return emitter.lines

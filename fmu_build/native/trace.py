@@ -156,10 +156,25 @@ def _number(x):
 
 
 class Loop:
-    """A C loop: ``for (index = 0; index < n; index++)`` over ``block``, carrying ``phis``."""
+    """A C loop: ``for (index = 0; index < n; index++)`` over ``block``, carrying ``phis``; ``results``
+    is None where the path left the loop from its body (a check that ended the call with an error)."""
 
     def __init__(self, n, inits, phis, index, block, results):
         self.n, self.inits, self.phis, self.index, self.block, self.results = n, inits, phis, index, block, results
+
+
+class LoopStart:
+    """Where a path's :attr:`Trace.stream` enters ``loop``'s body (its C ``for``)."""
+
+    def __init__(self, loop):
+        self.loop = loop
+
+
+class LoopEnd:
+    """Where a path's :attr:`Trace.stream` leaves ``loop``'s body having run it to its end."""
+
+    def __init__(self, loop):
+        self.loop = loop
 
 
 class Sym:
@@ -258,20 +273,25 @@ class Sym:
         trace = self.trace
         cond = self.truth()
         trace.guards.append((cond, True))
+        start = len(trace.decisions)
         try:
             a = if_true()
         except Exception as exc:
-            trace.refuse_raise(exc, "a choose() branch")
+            trace.leave(exc, "a choose() branch", start)
         finally:
             trace.guards.pop()
         trace.guards.append((cond, False))
+        start = len(trace.decisions)
         try:
             b = if_false()
         except Exception as exc:
-            trace.refuse_raise(exc, "a choose() branch")
+            trace.leave(exc, "a choose() branch", start)
         finally:
             trace.guards.pop()
         return trace.select(cond, a, b)
+
+    def traced_select(self, if_true, if_false):
+        return self.trace.select(self.truth(), if_true, if_false)
 
     def traced_primitive(self, name, args, n_outputs):
         flat = []
@@ -315,12 +335,14 @@ class Trace:
         self.root = []            # the top-level statements (Syms and Loops) in order
         self.blocks = [self.root]
         self.guards = []          # conditions of the lazily traced branches being traced
-        self.decisions = []       # (position in root, truth node, site, value taken)
+        self.decisions = []       # (position in stream, truth node, site, value taken, guards)
         self.decision_counts = []  # the node count when each decision was taken
         self.count = 0
         self.nodes = {}           # index -> Sym (for the placeholders of messages)
         self.inputs = {}          # (area, index) -> Sym
         self.ending = None        # ("ok", outputs) or ("fail", message, outputs)
+        self.stream = None        # root with each loop's body in its place (:meth:`finish`)
+        self.boundary = None      # where the model's read_parameters() returned (:meth:`mark`)
 
     def add(self, node):
         self.count += 1
@@ -371,24 +393,61 @@ class Trace:
         return self.make("select", (cond, a, b), "f" if "f" in (_kind(a), _kind(b)) else _kind(a))
 
     def decide(self, node, exception=False):
-        if len(self.blocks) > 1:
-            unsupported("a data-dependent branch inside a repeat() body" if not exception else
-                        "an operation in a repeat() body whose exception a try of the model catches")
-        if self.guards and not exception:   # an exception's condition holds only where its guard does
-            unsupported("a data-dependent branch inside a choose() branch")
+        """A fork: the outcome this run takes (the script's, else True).  Inside a ``choose()`` branch
+        (in C: where its guards hold) or a ``repeat()`` body, one side of it must end the call with
+        an error (a check; checked when the paths are emitted, :mod:`fmu_build.native.emit`)."""
         where = site()
         truth = node.truth()
         k = len(self.decisions)
         value = self.script[k] if k < len(self.script) else True
-        self.decisions.append((len(self.root), truth, where, value))
+        block = self.blocks[-1]
+        self.decisions.append(((block, len(block)), truth, where, value, tuple(self.guards)))
         self.decision_counts.append(self.count)
         return value
 
-    def refuse_raise(self, exc, where):
-        """A model's exception inside ``where``: Python raises it only where that code runs, a select does not."""
-        if isinstance(exc, BuildError) or getattr(exc, "native_routed", False):
+    def leave(self, exc, where, start):
+        """``exc`` leaves ``where`` (a choose() branch, a repeat() body) on this path: an error ending
+        the call if this path took a decision since ``start`` (the decisions then) -- a check inside it;
+        else the code raises there whatever the values: Python raises only where that code runs, a
+        select or a loop that runs zero times does not."""
+        if isinstance(exc, BuildError) or getattr(exc, "native_routed", False) or len(self.decisions) > start:
             raise exc
-        unsupported(f"{exc!r} raised in {where} (raise it after an if, outside it)")
+        unsupported(f"{exc!r} raised in {where} whatever the values (raise it after an if)")
+
+    def mark(self):
+        """Here the model's ``read_parameters()`` returned: what the trace computed before is what the
+        parameters give (the native FMU computes it once and keeps it, as the Python FMU keeps its
+        attributes).  After :meth:`finish`: ``boundary = (stream position, node count, decisions)``."""
+        if len(self.blocks) > 1 or self.guards:
+            raise BuildError("internal: read_parameters() returned inside a loop or a choose() branch")
+        self.boundary = (len(self.root), self.count, len(self.decisions))
+
+    def parameter_path(self):
+        """The outcomes of the decisions taken in ``read_parameters()`` (None if it did not return)."""
+        return None if self.boundary is None else tuple(d[3] for d in self.decisions[:self.boundary[2]])
+
+    def finish(self):
+        """:attr:`stream`: the root statements with each loop's body in its place, between a
+        :class:`LoopStart` and a :class:`LoopEnd` (none where the path left from the body); each
+        decision's position becomes its place in that stream."""
+        stream, places = [], {}
+
+        def walk(block):
+            for i, statement in enumerate(block):
+                places[(id(block), i)] = len(stream)
+                if isinstance(statement, Loop):
+                    stream.append(LoopStart(statement))
+                    walk(statement.block)
+                    if statement.results is not None:
+                        stream.append(LoopEnd(statement))
+                else:
+                    stream.append(statement)
+            places[(id(block), len(block))] = len(stream)
+        walk(self.root)
+        self.stream = stream
+        if self.boundary is not None:
+            self.boundary = (places[(id(self.root), self.boundary[0])], *self.boundary[1:])
+        self.decisions = [(places[(id(block), i)], *rest) for (block, i), *rest in self.decisions]
 
     def exception_text(self, exc):
         """The ``repr`` of the model's exception ``exc`` (with the placeholders of the symbols in its
@@ -422,13 +481,15 @@ class Trace:
         phis = tuple(Sym(self, "phi", (), "f" if _kind(x) == "f" else "i") for x in carry)
         block = []
         self.blocks.append(block)
+        start = len(self.decisions)
+        index = Sym(self, "index", (), "i")
         try:
-            index = Sym(self, "index", (), "i")
             results = body(index, *phis)
         except Exception as exc:
-            self.refuse_raise(exc, "a repeat() body")
-        finally:
             self.blocks.pop()
+            self.blocks[-1].append(Loop(n, tuple(carry), phis, index, block, None))   # left from its body
+            self.leave(exc, "a repeat() body", start)
+        self.blocks.pop()
         results = tuple(results)
         if len(results) != len(carry) or not all(_number(x) for x in results):
             unsupported("a repeat() body that does not return one number per carried value")
@@ -618,6 +679,7 @@ def explore(run, limit=64, modules=()):
             run(trace)
         if trace.ending is None:
             raise BuildError("internal: a traced run ended without an outcome")
+        trace.finish()
         for k in range(len(script), len(trace.decisions)):
             pending.append([d[3] for d in trace.decisions[:k]] + [not trace.decisions[k][3]])
         paths.append(trace)

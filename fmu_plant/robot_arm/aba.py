@@ -8,6 +8,7 @@ row-major) and C (6).
 """
 import math
 
+from fmu_common.traceable import select
 from fmu_plant.robot_arm.frames import articulated_inertia_to_parent, motion_to_child
 from fmu_plant.robot_arm.kinematics import base_frame_kinematics
 from fmu_plant.robot_arm.model import check_length
@@ -17,7 +18,8 @@ def forward_dynamics(model, q, dq, tau):
     """``q''`` [rad/s^2 or m/s^2] from ``M(q) q'' = tau - C q' - G`` by the articulated body algorithm,
     armature included, friction not (add :func:`fmu_plant.robot_arm.friction.friction_torque` to
     ``tau``).  Raises ValueError if a joint's articulated inertia is not positive (M(q) singular: a
-    joint that moves no mass or inertia and has no armature), OverflowError if it is not a number.
+    joint that moves no mass or inertia and has no armature: :class:`SingularMassMatrix`), OverflowError if it
+    is not a number.
     """
     check_length(model, q, "q")
     check_length(model, dq, "dq")
@@ -32,12 +34,16 @@ def articulated_body_algorithm(model, kinematics, dq, tau):
     return joint_accelerations(model, kinematics, bias_acc, gain, pivot, drive)
 
 
+class SingularMassMatrix(ValueError):
+    """M(q) is singular: a joint's articulated inertia is not positive."""
+
+
 def pivot_error(model, i, pivot):
     """The error of joint i's articulated inertia ``pivot`` that is not positive: OverflowError when it is
-    not a number (a state or torque too large to compute with), else ValueError (M(q) singular)."""
-    if pivot != pivot or pivot == math.inf:
+    not a number (a state or torque too large to compute with), else SingularMassMatrix (a ValueError)."""
+    if select(pivot != pivot, True, pivot == math.inf):   # one test, not two: one fork of the native build
         return OverflowError(f"forward_dynamics: joint {model.joint_names[i]!r}: articulated inertia {pivot!r}")
-    return ValueError(f"forward_dynamics: joint {model.joint_names[i]!r} has articulated inertia {pivot!r}:"
+    return SingularMassMatrix(f"forward_dynamics: joint {model.joint_names[i]!r} has articulated inertia {pivot!r}:"
                       " it moves no mass or inertia and has no armature, so M(q) is singular")
 
 

@@ -251,6 +251,18 @@ def _text(x, names):
     return repr(x) if isinstance(x, float) else names[id(x)]
 
 
+#: what a generated function needs (the module's imports)
+IMPORTS = "from math import cos, sin\n\nfrom fmu_common.traceable import select\n"
+
+
+def _check(name, bound):
+    """A pivot's check: ``ok`` stays true while every pivot is above its bound; a pivot that is not is
+    replaced by 1.0 (the result is not used then: the generic code says what is wrong) -- selects, not
+    an early return, so that the native build traces the function as straight-line code."""
+    return [f"    ok = select(ok, {name} > {bound!r}, False)",
+            f"    {name} = select(ok, {name}, 1.0)"]
+
+
 def _function(name, doc, model, builder):
     trace, (arguments, outputs) = _traced(model, builder)
     flat = list(outputs[0]) + list(outputs[1]) if name == "mass_matrix_and_bias" else list(outputs)
@@ -278,8 +290,7 @@ def _function(name, doc, model, builder):
         if node.kind == "var":
             names[id(node)] = node.args[0]
             if id(node) in trace.checks:     # a checked parameter (a joint moving nothing: D = armature)
-                lines.append(f"    if not {names[id(node)]} > {trace.checks[id(node)]!r}:")
-                lines.append("        return None   # M(q) singular or the state too large: the generic code says which")
+                lines.extend(_check(names[id(node)], trace.checks[id(node)]))
             continue
         if id(node) not in live:
             continue
@@ -300,19 +311,20 @@ def _function(name, doc, model, builder):
         count += 1
         lines.append(f"    {names[id(node)]} = {expression}")
         if id(node) in trace.checks:
-            lines.append(f"    if not {names[id(node)]} > {trace.checks[id(node)]!r}:")
-            lines.append("        return None   # M(q) singular or the state too large: the generic code says which")
+            lines.extend(_check(names[id(node)], trace.checks[id(node)]))
     n = model.n
     unpack = [f"    {', '.join(f'{v}{i}' for i in range(n))}{',' if n == 1 else ''} = {v}" for v in arguments]
     parameters = ", ".join(parameter_names(model))
     head = [f"def {name}({', '.join(arguments)}, p):", f'    """{doc}"""', *unpack,
             f"    {parameters}{',' if len(parameter_names(model)) == 1 else ''} = p"]
+    if trace.checks:
+        head.append("    ok = True")
     if name == "mass_matrix_and_bias":
         matrix = [", ".join(_text(x, names) for x in outputs[0][i * n:(i + 1) * n]) for i in range(n)]
         result = ["    return ([" + ",\n            ".join(f"[{row}]" for row in matrix) + "],",
                   f"            [{', '.join(_text(x, names) for x in outputs[1])}])"]
     else:
-        result = [f"    return [{', '.join(_text(x, names) for x in outputs)}]"]
+        result = [f"    return {'ok' if trace.checks else 'True'}, [{', '.join(_text(x, names) for x in outputs)}]"]
     return "\n".join(head + lines + result) + "\n", count
 
 
@@ -325,12 +337,12 @@ def generate(model, source="a RobotModel"):
                 _forward_dynamics: "the articulated body algorithm in body coordinates"}
     builder = min(builders, key=lambda b: _size(model, b))
     fd, fd_count = _function("forward_dynamics", f"q'' from M(q) q'' = tau - C q' - G ({builders[builder]});"
-                             " None if M(q) is singular.", model, builder)
+                             " ok is False if M(q) is singular or the state too large (the generic code says which).", model, builder)
     mb, mb_count = _function("mass_matrix_and_bias", "(M(q), C(q, q') q' + G(q)) (composite rigid body algorithm"
                              " and recursive Newton-Euler, in body coordinates).", model, _mass_matrix_and_bias)
     return (f"# Dynamics of robot {model.name!r} ({model.n} joints), generated from {source} by\n"
             "# fmu_plant/robot_arm/codegen.py: the generic algorithms traced with this robot's frames,\n"
             f"# axes, centres of mass and zero inertia entries folded in ({fd_count} operations for forward\n"
             f"# dynamics, {mb_count} for M and the bias); p holds the parameters, see generated.py. Do not edit.\n"
-            "from math import cos, sin\n\n"
+            f"{IMPORTS}\n"
             f"STRUCTURE = {structure(model)!r}\n\n\n" + fd + "\n\n" + mb)

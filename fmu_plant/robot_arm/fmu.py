@@ -5,11 +5,12 @@ The build bakes the robot into a subclass of :class:`RobotArm`.  In each ``fmi2D
 equal RK4 sub-steps no longer than ``max_internal_step``.  Variables: docs/robots.md.
 """
 from fmu_common.slave import FmuSlave, positive
-from fmu_plant.robot_arm.generated import bind
+from fmu_common.traceable import choose, repeat, select
+from fmu_plant.robot_arm.generated import checked_forward
 from fmu_plant.substeps import checked_substeps
 from fmu_plant.robot_arm.joints import joint_labels, joint_types_of
 from fmu_plant.robot_arm.parameters import declare_robot_parameters, read_robot_model
-from fmu_plant.robot_arm.aba import forward_dynamics
+from fmu_plant.robot_arm.aba import SingularMassMatrix, forward_dynamics
 from fmu_plant.robot_arm.friction import friction_torque
 from fmu_plant.robot_arm.model import RobotModel, base_subtree_roots
 
@@ -58,32 +59,48 @@ class RobotArm(FmuSlave):
     def read_parameters(self):
         self.model = model = read_robot_model(self, self.base)
         self.max_internal_step = self.value("max_internal_step")
-        bound = bind(model, self.generated) if self.generated is not None else None
-        self._forward = bound[0] if bound is not None else (lambda q, dq, tau: forward_dynamics(model, q, dq, tau))
-        # no damping and no friction (the URDF's default): the torque is tau, without 9 list passes a step
-        self._frictionless = not any(model.damping) and not any(model.friction)
+        # (ok, q'') of the generated dynamics, and whether they apply to these parameters (truth values:
+        # the native build follows them without forking); None: the generic algorithm only
+        self._generated, self._generated_applies = (checked_forward(model, self.generated)
+                                                    if self.generated is not None else (None, False))
+        # damping or friction (none in the URDF's default): the torque is tau without 9 list passes a step
+        self._frictional = select(any(model.damping), True, any(model.friction))
+
+    def _torque(self, dq, tau):
+        return list(choose(self._frictional, lambda: tuple(a + b for a, b in zip(tau, friction_torque(self.model, dq))),
+                           lambda: tuple(tau)))
 
     def _acceleration(self, q, dq, tau):
+        """q'' by the generic algorithm, its errors the FMU's."""
+        # a position that is not finite (cos of it raises, or is nan): the loop diverged, as when the
+        # articulated inertias are not numbers; tested first, so that no cos or sin raises below
+        if not all(x - x == 0.0 for x in q):
+            self._diverged(tau)
         try:
-            if self._frictionless:
-                return self._forward(q, dq, tau)
-            return self._forward(q, dq, [a + b for a, b in zip(tau, friction_torque(self.model, dq))])
+            return forward_dynamics(self.model, q, dq, self._torque(dq, tau))
         except OverflowError:   # a state or torque too large to compute with: the loop diverged
-            self.fail(f"the closed loop diverged in the step from t = {self.time!r}: the arm's state or torque is"
-                      f" too large to compute with (at its start q = {self.vector('q')}, dq = {self.vector('dq')},"
-                      f" tau = {tau}); the controller's torques are too large for this arm, or the step size")
-        except ValueError as exc:   # a singular M(q): a joint that moves nothing
+            self._diverged(tau)
+        except SingularMassMatrix as exc:   # a joint that moves nothing
             self.fail(f"at t = {self.time!r}: {exc}")
+
+    def _diverged(self, tau):
+        self.fail(f"the closed loop diverged in the step from t = {self.time!r}: the arm's state or torque is"
+                  f" too large to compute with (at its start q = {self.vector('q')}, dq = {self.vector('dq')},"
+                  f" tau = {tau}); the controller's torques are too large for this arm, or the step size")
 
     def _applied_torque(self):
         return [a + b for a, b in zip(self.vector("tau"), self.vector("tau_ext"))]
 
     def _publish(self):
         n = self.base.n
-        q, dq = self.state[:n], self.state[n:]
+        q, dq, tau = self.state[:n], self.state[n:], self._applied_torque()
+        if self._generated is not None:
+            ok, ddq = self._generated(q, dq, self._torque(dq, tau))
+        if self._generated is None or not select(self._generated_applies, ok, False):
+            ddq = self._acceleration(q, dq, tau)
         self.set_vector("q", q)
         self.set_vector("dq", dq)
-        self.set_vector("ddq", self._acceleration(q, dq, self._applied_torque()))
+        self.set_vector("ddq", ddq)
 
     def compute_initial_outputs(self):
         self.state = self.vector("q_start") + self.vector("dq_start")
@@ -91,21 +108,42 @@ class RobotArm(FmuSlave):
 
     def step(self, t, h):
         steps = checked_substeps(self, h, self.max_internal_step)
-        n, tau, f = self.base.n, self._applied_torque(), self._acceleration
+        n, tau = self.base.n, self._applied_torque()
         sub = h / steps
         half, sixth = 0.5 * sub, sub / 6.0
-        q, v = self.state[:n], self.state[n:]
-        for _ in range(steps):      # classical RK4 on (q, q')
-            a1 = f(q, v, tau)
+
+        def rk4(q, v, f):   # one classical RK4 sub-step on (q, q')
+            a1 = f(q, v)
             v2 = [x + half * a for x, a in zip(v, a1)]
-            a2 = f([x + half * y for x, y in zip(q, v)], v2, tau)
+            a2 = f([x + half * y for x, y in zip(q, v)], v2)
             v3 = [x + half * a for x, a in zip(v, a2)]
-            a3 = f([x + half * y for x, y in zip(q, v2)], v3, tau)
+            a3 = f([x + half * y for x, y in zip(q, v2)], v3)
             v4 = [x + sub * a for x, a in zip(v, a3)]
-            a4 = f([x + sub * y for x, y in zip(q, v3)], v4, tau)
-            q = [x + sixth * (y1 + 2.0 * y2 + 2.0 * y3 + y4) for x, y1, y2, y3, y4 in zip(q, v, v2, v3, v4)]
-            v = [x + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for x, b1, b2, b3, b4 in zip(v, a1, a2, a3, a4)]
-        state = q + v
+            a4 = f([x + sub * y for x, y in zip(q, v3)], v4)
+            return ([x + sixth * (y1 + 2.0 * y2 + 2.0 * y3 + y4) for x, y1, y2, y3, y4 in zip(q, v, v2, v3, v4)] +
+                    [x + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for x, b1, b2, b3, b4 in zip(v, a1, a2, a3, a4)])
+
+        def generated_substep(_, *carry):   # carry: the state and whether the generated code held so far
+            good = carry[-1]
+
+            def f(q, v):
+                nonlocal good
+                ok, a = self._generated(q, v, self._torque(v, tau))
+                good = select(good, ok, False)
+                return a
+            return rk4(list(carry[:n]), list(carry[n:2 * n]), f) + [good]
+
+        def generic_substep(_, *state):
+            return rk4(list(state[:n]), list(state[n:]), lambda q, v: self._acceleration(q, v, tau))
+
+        # loops the native build follows (fmu_common.traceable.repeat: the count is the parameters');
+        # where the generated dynamics give up anywhere in the step, it is done again by the generic
+        # algorithm, which says what is wrong (or computes what they could not)
+        good = False
+        if self._generated is not None:
+            *state, good = repeat(steps, generated_substep, (*self.state, self._generated_applies))
+        if not good:
+            state = list(repeat(steps, generic_substep, self.state))
         if not all(x - x == 0.0 for x in state):  # NaN or inf
             self.fail(f"the arm state became non-finite at t = {t + h!r}: {state};"
                       " the torques or the step size are too large for this model")

@@ -1,5 +1,6 @@
 """A robot's generated dynamics (fmu_plant/robot_arm/codegen.py) bound to a RobotModel: its parameters
 as the tuple ``p`` the generated functions take, and a check that the model is the one generated for."""
+from fmu_common.traceable import select
 from fmu_plant.robot_arm import aba
 from fmu_plant.robot_arm.frames import body_inertia, turned_body, turned_body_frames
 
@@ -91,23 +92,43 @@ def same_structure(model, shape):
     return len(mine) == len(theirs) and all(a == b for a, b in zip(mine, theirs))
 
 
+def checked_forward(model, generated):
+    """``(forward, applies)``: ``forward(q, dq, tau)`` gives ``(ok, q'')`` by the generated code
+    ``generated = (STRUCTURE, forward_dynamics, mass_matrix_and_bias)`` with ``model``'s parameters,
+    ``ok`` false where it gives up (a pivot not positive, a q or q'' that is not finite: the generic
+    algorithm says what is wrong); ``applies``: whether the code was generated for ``model``'s
+    structure.  Both are truth values, not forks, so that the native build follows them in a loop."""
+    shape, generated_forward, _ = generated
+    applies = same_structure(model, shape)
+    p = parameter_values(model, shape)
+
+    def forward(q, dq, tau):
+        finite = all(x - x == 0.0 for x in q)
+        if finite is not True:    # traced, or not finite: cos of an infinite angle raises, so not taken
+            q = [select(finite, x, 0.0) for x in q]
+        ok, ddq = generated_forward(q, dq, tau, p)
+        total = 0.0
+        for x in ddq:   # a left fold (Python >= 3.12's sum() is compensated, the C's is not)
+            total = total + x
+        return select(finite, select(ok, total * 0.0 == 0.0, False), False), ddq
+
+    return forward, applies
+
+
 def bind(model, generated):
     """``(forward_dynamics(q, dq, tau), mass_matrix_and_bias(q, dq))`` of the generated code
     ``generated = (STRUCTURE, forward_dynamics, mass_matrix_and_bias)`` for ``model``, or None when it
-    was generated for another structure (then use the generic algorithms). A singular M(q) or a state too
-    large to compute with (a non-finite q'') raises the generic forward dynamics' error."""
-    shape, forward, both = generated
+    was generated for another structure (then use the generic algorithms). Where the generated code
+    gives up (:func:`checked_forward`), q'' is the generic forward dynamics' (or its error)."""
+    shape, _, both = generated
     if not same_structure(model, shape):
         return None
+    checked, _ = checked_forward(model, generated)
     p = parameter_values(model, shape)
 
     def forward_dynamics(q, dq, tau):
-        ddq = forward(q, dq, tau, p)
-        # a non-finite result (the body-frame algorithm's pivots need not see a non-finite q) is
-        # also left to the generic forward dynamics, which says what went wrong
-        if ddq is not None and sum(ddq) * 0.0 == 0.0:
-            return ddq
-        return aba.forward_dynamics(model, q, dq, tau)
+        ok, ddq = checked(q, dq, tau)
+        return ddq if ok else aba.forward_dynamics(model, q, dq, tau)
 
     def mass_matrix_and_bias(q, dq):
         return both(q, dq, p)

@@ -28,6 +28,8 @@ typedef struct NativeInstance {
     double *s;      /* the model's state_attributes, flattened */
     double time;
     RtText raised;  /* the repr of the model's own exception, when a function returns -2 */
+    double *kept;   /* what read_parameters() computed that the init and step read (params sets it) */
+    int parameter_path;   /* which of read_parameters()'s paths computed kept; -1: none yet */
 } NativeInstance;
 
 /* Generated functions return 0, the code of a Python exception (> 0), -1 after native_fail, or -2
@@ -40,8 +42,10 @@ typedef struct NativeModel {
     const int *integer_start, *boolean_start;
     const double *state_start;
     const NativeVariable *variables;
-    int (*init)(NativeInstance *c);                 /* read_parameters(); compute_initial_outputs() */
-    int (*step)(NativeInstance *c, double t, double h);  /* read_parameters(); step(t, h) */
+    unsigned n_kept;
+    int (*params)(NativeInstance *c);               /* read_parameters(): sets kept, parameter_path */
+    int (*init)(NativeInstance *c);                 /* params; compute_initial_outputs() */
+    int (*step)(NativeInstance *c, double t, double h);  /* step(t, h) on kept */
     int (*extra_problems)(NativeInstance *c);       /* extra_parameter_problems(): native_problem each */
 } NativeModel;
 

@@ -304,6 +304,7 @@ static void start_values(Instance *c) {
     memcpy(c->m.b, native_model.boolean_start, native_model.n_boolean * sizeof(int));
     memcpy(c->m.s, native_model.state_start, native_model.n_state * sizeof(double));
     c->m.time = 0.0;
+    c->m.parameter_path = -1;
     c->mode = c->settable_mode = INSTANTIATED;
     /* the Python FMU's reset makes a new instance, which reads the file again */
     if (rt_start_values(&c->m, &native_model, c->resources, &error)) {
@@ -324,6 +325,7 @@ static void free_instance(Instance *c) {
     free(c->m.i);
     free(c->m.b);
     free(c->m.s);
+    free(c->m.kept);
     free(c->name);
     free(c->resources);
     c->magic = 0;
@@ -343,7 +345,8 @@ static Instance *new_instance(const char *name, const char *resources, const Cal
     c->m.i = calloc(native_model.n_integer + 1, sizeof(int));
     c->m.b = calloc(native_model.n_boolean + 1, sizeof(int));
     c->m.s = calloc(native_model.n_state + 1, sizeof(double));
-    if (c->name == NULL || c->m.r == NULL || c->m.i == NULL || c->m.b == NULL || c->m.s == NULL) {
+    c->m.kept = calloc(native_model.n_kept + 1, sizeof(double));
+    if (c->name == NULL || c->m.r == NULL || c->m.i == NULL || c->m.b == NULL || c->m.s == NULL || c->m.kept == NULL) {
         free_instance(c);
         return NULL;
     }
@@ -711,6 +714,9 @@ static int set_state(const void *component, const char *call, void *state) {
     memcpy(c->m.s, s->s, native_model.n_state * sizeof(double));
     memcpy(c->m.i, s->i, native_model.n_integer * sizeof(int));
     memcpy(c->m.b, s->b, native_model.n_boolean * sizeof(int));
+    /* _set_fmu_state: read_parameters() again, for what it keeps (its errors are this call's) */
+    if ((c->mode == STEP || c->mode == TERMINATED) && !model_result(c, call, native_model.params(&c->m)))
+        return finish(c, S_ERROR);
     return finish(c, S_OK);
 }
 

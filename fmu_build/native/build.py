@@ -159,7 +159,7 @@ class _Model:
                 raise BuildError(f"{type(instance).__name__}: traced code wrote {x!r}, not a number")
         return writes
 
-    def trace(self, entry, combination):
+    def trace(self, entry, combination, prefixes=None):
         from fmu_common.slave import FmuError
 
         def run(trace):
@@ -191,11 +191,11 @@ class _Model:
                 del instance.fail, instance.log
             if discrete != (instance._values["Integer"], instance._values["Boolean"]):
                 raise BuildError(f"{type(instance).__name__}: traced code changed an Integer or Boolean value")
-        paths = explore(run, modules=(sys.modules.get(self.cls.__module__),))   # its own module's math, too
-        if entry in ("init", "step") and all(p.ending[0] in ("fail", "raise") for p in paths):
+        paths = explore(run, modules=(sys.modules.get(self.cls.__module__),), prefixes=prefixes)   # its module's math too
+        if entry != "extra" and all(p.ending[0] in ("fail", "raise") for p in paths) and paths:
             # no model fails on every input: the traced values made it (a type check, float() of one)
             text = re.sub("\x00[0-9]+\x00", "<traced value>", str(paths[0].ending[1]))
-            raise BuildError(f"{self.cls.__name__}: every run of its {'initialisation' if entry == 'init' else 'step'}"
+            raise BuildError(f"{self.cls.__name__}: every run of its {'step' if entry == 'step' else 'initialisation'}"
                              f" on traced values ends in an error ({text}); a check there refuses what is not a"
                              " Python number")
         return paths
@@ -333,7 +333,10 @@ def generate_model_c(model_class, guid):
            "#include <math.h>", "#include <stddef.h>", '#include "native_model.h"', '#include "native_rt.h"', ""]
     functions, tables, kept_size = {}, {entry: [] for entry in ("params", "init", "step", "extra")}, 0
     for combination in model.combinations:
-        traced = {entry: model.trace(entry, combination) for entry in ("params", "init", "step", "extra")}
+        traced = {"params": model.trace("params", combination)}
+        returned = [p.parameter_path() for p in traced["params"] if p.ending[0] == "ok"]
+        for entry in ("init", "step", "extra"):
+            traced[entry] = model.trace(entry, combination, prefixes=returned if entry != "extra" else None)
         kept = _Kept(traced["params"], traced["init"] + traced["step"])
         kept_size = max(kept_size, kept.size)
         for entry, paths in traced.items():

@@ -233,20 +233,35 @@ def _condition(decision, value):
     return " && ".join(f"({t})" for t in terms) if len(terms) > 1 else terms[0]
 
 
-def _open_loop(stream, end):
-    """The index node of the innermost loop whose body ``stream[:end]`` is in, or None."""
-    open_loops = []
-    for statement in stream[:end]:
-        if isinstance(statement, LoopStart):
-            open_loops.append(statement.loop.index.index)
-        elif isinstance(statement, LoopEnd):
-            open_loops.pop()
-    return open_loops[-1] if open_loops else None
+def _open_loop(trace, end):
+    """The index node of the innermost loop whose body ``trace.stream[:end]`` is in, or None."""
+    if not hasattr(trace, "_loop_marks"):    # [(stream position, innermost open loop from there)]
+        marks, open_loops = [(0, None)], []
+        for position, statement in enumerate(trace.stream):
+            if isinstance(statement, LoopStart):
+                open_loops.append(statement.loop.index.index)
+            elif isinstance(statement, LoopEnd):
+                open_loops.pop()
+            else:
+                continue
+            marks.append((position + 1, open_loops[-1] if open_loops else None))
+        trace._loop_marks = marks
+    found = None
+    for position, loop in trace._loop_marks:
+        if position > end:
+            break
+        found = loop
+    return found
 
 
 def _runs_to_end_of(path, loop, start):
     """Whether ``path`` goes on to the end of the body of the loop with index node ``loop``."""
-    return any(isinstance(s, LoopEnd) and s.loop.index.index == loop for s in path.stream[start:])
+    if not hasattr(path, "_loop_ends"):
+        path._loop_ends = {}
+        for position, statement in enumerate(path.stream):
+            if isinstance(statement, LoopEnd):
+                path._loop_ends.setdefault(statement.loop.index.index, []).append(position)
+    return any(position >= start for position in path._loop_ends.get(loop, ()))
 
 
 def parameter_nodes(trace, roots):
@@ -304,7 +319,8 @@ def emit_paths(paths, inputs, ending, roots, depth=1, start=(0, 0)):
         emitter.trace = first
         end = first.decisions[k][0] if k < len(first.decisions) else len(first.stream)
         segment = first.stream[start:end]
-        for other in group[1:]:
+        if len(group) > 1:    # one other run (all of them: quadratic in the paths)
+            other = group[-1]
             if [_signature(n) for n in other.stream[start:end]] != [_signature(n) for n in segment]:
                 raise RuntimeError("the traced code did not do the same operations on two runs with the same"
                                    " decisions (is it deterministic?)")
@@ -322,7 +338,7 @@ def emit_paths(paths, inputs, ending, roots, depth=1, start=(0, 0)):
         taken = [p for p in group if p.decisions[k][3]]
         other = [p for p in group if not p.decisions[k][3]]
         inside, after, value = (taken, other, True) if len(taken) <= len(other) else (other, taken, False)
-        loop = _open_loop(first.stream, end)
+        loop = _open_loop(first, end)
         if loop is not None:    # in a loop's body: the side that runs the body on follows the if
             goes_on = [any(_runs_to_end_of(p, loop, end) for p in side) for side in (inside, after)]
             if all(goes_on):

@@ -29,6 +29,7 @@ that overflows, ``ceil`` of inf/nan), the node records it and the C reports the 
 import ast
 import bisect
 import builtins
+import gc
 import linecache
 import math
 import os
@@ -91,17 +92,39 @@ def _tries_of(code):
     return _TRIES[key]
 
 
+_FILES = {}
+_LIBRARY = []
+
+
+def _library():
+    """The folders of Python's own library and of the installed packages."""
+    if not _LIBRARY:
+        _LIBRARY.append({os.path.abspath(sysconfig.get_paths()[key]) for key in ("stdlib", "platstdlib", "purelib", "platlib")})
+    return _LIBRARY[0]
+
+
+def _file(code):
+    """(absolute file name, whether it is the tracer's or traceable.py, whether it is the tracer's
+    outside trace.py) of a code object (cached: the tracer asks at every operation)."""
+    found = _FILES.get(code)
+    if found is None:
+        name = os.path.abspath(code.co_filename)
+        found = _FILES[code] = (name, name.startswith(_HERE) or name.endswith(_TRACEABLE),
+                                name.startswith(_HERE) and os.path.basename(name) != "trace.py")
+    return found
+
+
 def _catches(exception_type):
     """Whether a try of the model's code around the running operation catches ``exception_type``."""
     frame, inside = sys._getframe(1), False
     while frame is not None:
-        name = os.path.abspath(frame.f_code.co_filename)
-        ours = name.startswith(_HERE) or name.endswith(_TRACEABLE)
-        if inside and name.startswith(_HERE) and os.path.basename(name) != "trace.py":
+        name, ours, entry = _file(frame.f_code)
+        if inside and entry:
             return False     # the tracer's entry that called the model: no try of the model above it
         if not ours:
             inside = True
-            for first, last, handlers in _tries_of(frame.f_code):
+            tries = _tries_of(frame.f_code)
+            for first, last, handlers in tries:
                 if not first <= frame.f_lineno <= last:
                     continue
                 for handler in handlers:
@@ -130,8 +153,8 @@ def site():
     """``file:line`` of the innermost frame outside this package (the model's code that was running)."""
     frame = sys._getframe(1)
     while frame is not None:
-        name = os.path.abspath(frame.f_code.co_filename)
-        if not name.startswith(_HERE) and not name.endswith(_TRACEABLE):
+        name, ours, _ = _file(frame.f_code)
+        if not ours:
             return f"{source_name(name, frame.f_globals.get('__name__'))}:{frame.f_lineno}"
         frame = frame.f_back
     return "(unknown)"
@@ -426,28 +449,42 @@ class Trace:
         """The outcomes of the decisions taken in ``read_parameters()`` (None if it did not return)."""
         return None if self.boundary is None else tuple(d[3] for d in self.decisions[:self.boundary[2]])
 
-    def finish(self):
+    def finish(self, interned=None):
         """:attr:`stream`: the root statements with each loop's body in its place, between a
         :class:`LoopStart` and a :class:`LoopEnd` (none where the path left from the body); each
         decision's position becomes its place in that stream."""
         stream, places = [], {}
+        wanted = {}     # id(block) -> the places in it asked for (decisions, the boundary)
+        for (block, i), *_ in self.decisions:
+            wanted.setdefault(id(block), set()).add(i)
+        if self.boundary is not None:
+            wanted.setdefault(id(self.root), set()).add(self.boundary[0])
 
         def walk(block):
-            for i, statement in enumerate(block):
-                places[(id(block), i)] = len(stream)
-                if isinstance(statement, Loop):
-                    stream.append(LoopStart(statement))
-                    walk(statement.block)
-                    if statement.results is not None:
-                        stream.append(LoopEnd(statement))
-                else:
-                    stream.append(statement)
-            places[(id(block), len(block))] = len(stream)
+            marks = wanted.get(id(block), ())
+            loops = [i for i, statement in enumerate(block) if isinstance(statement, Loop)]
+            start, done = len(stream), 0
+            for i in loops + [len(block)]:
+                stream.extend(block[done:i])
+                for k in marks:
+                    if done <= k <= i:
+                        places[(id(block), k)] = start + k - done
+                if i < len(block):
+                    loop = block[i]
+                    stream.append(LoopStart(loop))
+                    walk(loop.block)
+                    if loop.results is not None:
+                        stream.append(LoopEnd(loop))
+                start, done = len(stream), i + 1
         walk(self.root)
         self.stream = stream
         if self.boundary is not None:
             self.boundary = (places[(id(self.root), self.boundary[0])], *self.boundary[1:])
         self.decisions = [(places[(id(block), i)], *rest) for (block, i), *rest in self.decisions]
+        interned = {} if interned is None else interned
+        self.prefix_ids = [interned.setdefault((), 0)]    # the decisions before, as a number
+        for d in self.decisions:
+            self.prefix_ids.append(interned.setdefault((self.prefix_ids[-1], d[3]), len(interned)))
 
     def exception_text(self, exc):
         """The ``repr`` of the model's exception ``exc`` (with the placeholders of the symbols in its
@@ -460,7 +497,7 @@ class Trace:
             name = os.path.abspath(tb.tb_frame.f_code.co_filename)
             where = f"{source_name(name, tb.tb_frame.f_globals.get('__name__'))}:{tb.tb_lineno}"
             # the model's code: not the tracer's, nor Python's own library
-            library = {os.path.abspath(sysconfig.get_paths()[key]) for key in ("stdlib", "platstdlib", "purelib", "platlib")}
+            library = _library()
             inside = not name.startswith(_HERE) and not any(name.startswith(path + os.sep) for path in library)
             if inside and linecache.getline(name, tb.tb_lineno).lstrip().startswith("raise"):
                 return re.sub(r"\\x00(\d+(?:\.\d+g)?)\\x00", "\x00\\1\x00", repr(exc))
@@ -473,9 +510,10 @@ class Trace:
         self.make("log", (level, text, *nodes), "f", raises=True)
 
     def key(self, index):
-        """Node ``index`` as the same node across the paths that share it: the decisions before it, and it."""
+        """Node ``index`` as the same node across the paths that share it: the decisions before it (a
+        number, the same for the paths of one :func:`explore` that share them), and it."""
         k = bisect.bisect_left(self.decision_counts, index)
-        return (tuple(d[3] for d in self.decisions[:k]), index)
+        return (self.prefix_ids[k], index)
 
     def loop(self, n, body, carry):
         phis = tuple(Sym(self, "phi", (), "f" if _kind(x) == "f" else "i") for x in carry)
@@ -663,15 +701,29 @@ class Failed(Exception):
 ERROR_PATHS_PER_PATH = 16
 
 
-def explore(run, limit=64, modules=()):
+def explore(run, limit=64, modules=(), prefixes=None):
     """Every path of ``run(trace)`` through its forks: a list of finished :class:`Trace`\\ s.
 
     ``run`` sets ``trace.ending``; it is called once per path with the decisions to take in
     ``trace.script`` (True where not given); the paths share their common prefix of nodes.  At most
     ``limit`` paths end normally; those that end with an error (a check of a model's input that
     raises: one per entry of an n x n matrix) count apart, up to ``ERROR_PATHS_PER_PATH * limit``.
+    ``prefixes``: only the paths that begin with one of these decisions (read_parameters()'s paths that
+    return, for the init and the step: its others end the same way whatever follows).
     """
-    paths, pending = [], [[]]
+    paths, pending = [], [list(p) for p in prefixes] if prefixes is not None else [[]]
+    fixed = {tuple(p): len(p) for p in pending}
+    interned = {}
+    collecting = gc.isenabled()
+    gc.disable()    # the traces are many small objects without cycles to collect: about a third of the time
+    try:
+        return _explore(run, limit, modules, paths, pending, fixed, interned)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _explore(run, limit, modules, paths, pending, fixed, interned):
     while pending:
         script = pending.pop(0)
         trace = Trace(script)
@@ -679,8 +731,8 @@ def explore(run, limit=64, modules=()):
             run(trace)
         if trace.ending is None:
             raise BuildError("internal: a traced run ended without an outcome")
-        trace.finish()
-        for k in range(len(script), len(trace.decisions)):
+        trace.finish(interned)
+        for k in range(max(len(script), fixed.get(tuple(script), 0)), len(trace.decisions)):
             pending.append([d[3] for d in trace.decisions[:k]] + [not trace.decisions[k][3]])
         paths.append(trace)
         errors = sum(1 for p in paths if p.ending[0] in ("fail", "raise"))

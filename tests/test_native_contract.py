@@ -1,6 +1,6 @@
 """The native backend's contract on a project that is not ours: a copy of the project whose law is
-edited gives native FMUs that compute what its Python FMUs compute, bit for bit (float.hex) step by
-step: the native FMU is traced from the copy's own Python."""
+edited, or which has a controller a test wrote, gives native FMUs that compute what its Python FMUs
+compute, bit for bit (float.hex) step by step: the native FMU is traced from the copy's own Python."""
 import os
 import subprocess
 import sys
@@ -10,8 +10,9 @@ from fmpy import read_model_description
 from ansftsmc.build import build_fmu
 from project_copy import copy_project
 from test_native_fmu import drive
+from test_registry import add_pd_controller
 
-# not marked slow: the test builds three FMUs of one two-link controller (~4 s)
+# not marked slow: each test builds two or three FMUs of one two-link controller (~4 s)
 
 #: run in a copy of the project: its controller ``argv[1]`` built as a lean Python FMU and as a native
 #: FMU, from the copy's sources (its own ansftsmc, registry and laws)
@@ -65,3 +66,16 @@ def test_a_copy_with_one_law_edited_gives_native_fmus_that_change_as_the_python_
     # the torque differs after every step (after initialisation, with every input still 0, it is the same)
     assert changed == list(range(1, STEPS + 1)), changed
 
+
+def test_a_controller_folder_made_by_a_test_builds_natively_as_its_python_fmu(tmp_path):
+    # the PD controller test_registry adds to a copy (its folder and one registry entry, nothing in
+    # fmu_build): the copy's build makes its native FMU, which steps as its Python FMU to the bit
+    copy = copy_project(tmp_path / "project")
+    add_pd_controller(copy)
+    built = build_in_copy(copy, "PD", tmp_path / "fmus")
+    outputs = outputs_of(built["python"])
+    assert outputs_of(built["native"]) == outputs and {"tau[1]", "tau[2]"} <= set(outputs)
+    runs = [drive(built[kind], outputs, INPUTS, {"Kp": 80.0}, STEPS, seed=7) for kind in ("python", "native")]
+    assert len(runs[0]) == STEPS + 1 and runs[0] == runs[1]
+    tau = outputs.index("tau[1]")
+    assert len({values[tau] for _, values in runs[0]}) > STEPS // 2   # PD's torque, not a constant

@@ -201,6 +201,18 @@ class PD(SampledController):
 '''
 PD_ENTRY = '''    Model("PD", "controller", "fmu_controller.pd.fmu", "PD", "PD"),
 '''
+
+def add_pd_controller(copy):
+    """The PD controller added to the project ``copy`` as docs/fmus.md says: its folder
+    (fmu_controller/pd/ with law.py and fmu.py) and one entry in ansftsmc/models.py."""
+    folder = copy / "fmu_controller" / "pd"
+    folder.mkdir()
+    (folder / "__init__.py").write_text('"""PD control on the nominal model."""\n')
+    (folder / "law.py").write_text(PD_LAW)
+    (folder / "fmu.py").write_text(PD_FMU)
+    add_registry_entry(copy, PD_ENTRY)
+
+
 #: in the copy of the project with the PD controller: build everything as a user would, for the
 #: two-link arm and for the UR5, and run both closed loops with PD
 PD_RUN = '''
@@ -237,12 +249,7 @@ def test_a_new_controller_is_its_folder_and_one_registry_entry(tmp_path):
     import sys
 
     copy = copy_project(tmp_path / "project")
-    folder = copy / "fmu_controller" / "pd"
-    folder.mkdir()
-    (folder / "__init__.py").write_text('"""PD control on the nominal model."""\n')
-    (folder / "law.py").write_text(PD_LAW)
-    (folder / "fmu.py").write_text(PD_FMU)
-    add_registry_entry(copy, PD_ENTRY)
+    add_pd_controller(copy)
 
     done = subprocess.run([sys.executable, "-c", PD_RUN, str(tmp_path / "fmus")], cwd=copy, capture_output=True,
                           text=True, env={**os.environ, "PYTHONPATH": str(copy), "PYTHONDONTWRITEBYTECODE": "1"})

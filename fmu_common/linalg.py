@@ -7,10 +7,21 @@ import math
 
 from fmu_common.traceable import primitive
 
-__all__ = ["transpose", "matvec", "matmul", "identity", "cholesky", "cholesky_solve", "solve_spd",
+__all__ = ["left_sum", "transpose", "matvec", "matmul", "identity", "cholesky", "cholesky_solve", "solve_spd",
            "inverse_spd", "symmetric_eigenvalues", "spectral_norm"]
 
 _SYMMETRY_TOLERANCE = 1e-10   # relative to the largest entry
+
+
+def left_sum(values):
+    """``values`` added one by one from the left, ``((0 + v0) + v1) + ...``: what ``sum()`` of floats is up
+    to Python 3.11, on every version (3.12's ``sum()`` of floats is compensated: other last bits, and the
+    native tracer refuses it). The models' sums are this, so that an FMU computes the same on every
+    Python and its native twin (one addition per term, in this order) equals it."""
+    total = 0
+    for value in values:
+        total = total + value
+    return total
 
 
 def _shape(a, what="matrix"):
@@ -63,7 +74,7 @@ def matvec(a, x):
     _, cols = _shape(a)
     if len(x) != cols:
         raise ValueError(f"matvec: matrix has {cols} columns but the vector has {len(x)} entries")
-    return [sum(aij * xj for aij, xj in zip(row, x)) for row in a]
+    return [left_sum(aij * xj for aij, xj in zip(row, x)) for row in a]
 
 
 def matmul(a, b):
@@ -73,7 +84,7 @@ def matmul(a, b):
     if inner != rows_b:
         raise ValueError(f"matmul: left matrix has {inner} columns but the right matrix has {rows_b} rows")
     bt = list(zip(*b))
-    return [[sum(x * y for x, y in zip(row, col)) for col in bt] for row in a]
+    return [[left_sum(x * y for x, y in zip(row, col)) for col in bt] for row in a]
 
 
 def identity(n):
@@ -89,7 +100,7 @@ def cholesky(a):
     low = [[0.0] * n for _ in range(n)]
     for j in range(n):
         row_j = low[j]
-        pivot = a[j][j] - sum(x * x for x in row_j[:j])
+        pivot = a[j][j] - left_sum(x * x for x in row_j[:j])
         if not pivot > 0.0:
             raise ValueError(f"matrix is not positive definite: pivot {j} of the Cholesky factorisation is"
                              f" {pivot!r} (must be > 0)")
@@ -97,7 +108,7 @@ def cholesky(a):
         row_j[j] = d
         for i in range(j + 1, n):
             row_i = low[i]
-            row_i[j] = (a[i][j] - sum(x * y for x, y in zip(row_i[:j], row_j[:j]))) / d
+            row_i[j] = (a[i][j] - left_sum(x * y for x, y in zip(row_i[:j], row_j[:j]))) / d
     return low
 
 
@@ -109,10 +120,10 @@ def cholesky_solve(low, b):
     y = [0.0] * n
     for i in range(n):
         row = low[i]
-        y[i] = (b[i] - sum(row[k] * y[k] for k in range(i))) / row[i]
+        y[i] = (b[i] - left_sum(row[k] * y[k] for k in range(i))) / row[i]
     x = [0.0] * n
     for i in range(n - 1, -1, -1):
-        x[i] = (y[i] - sum(low[k][i] * x[k] for k in range(i + 1, n))) / low[i][i]
+        x[i] = (y[i] - left_sum(low[k][i] * x[k] for k in range(i + 1, n))) / low[i][i]
     return x
 
 
@@ -131,11 +142,11 @@ def inverse_spd(a):
     for j in range(n):
         w[j][j] = 1.0 / low[j][j]
         for i in range(j + 1, n):
-            w[i][j] = -sum(low[i][k] * w[k][j] for k in range(j, i)) / low[i][i]
+            w[i][j] = -left_sum(low[i][k] * w[k][j] for k in range(j, i)) / low[i][i]
     inv = [[0.0] * n for _ in range(n)]
     for i in range(n):
         for j in range(i + 1):
-            s = sum(w[k][i] * w[k][j] for k in range(i, n))
+            s = left_sum(w[k][i] * w[k][j] for k in range(i, n))
             inv[i][j] = s
             inv[j][i] = s
     return inv
@@ -150,7 +161,7 @@ def symmetric_eigenvalues(a, max_sweeps=60):
     """
     n = _symmetric(a)
     m = [[0.5 * (a[i][j] + a[j][i]) for j in range(n)] for i in range(n)]
-    norm = math.sqrt(sum(x * x for row in m for x in row))
+    norm = math.sqrt(left_sum(x * x for row in m for x in row))
     if norm == 0.0:
         return [0.0] * n
     tiny = 1e-300 + norm * 1e-17
@@ -212,7 +223,7 @@ def spectral_norm(a):
                 raise ValueError(f"matrix has a non-finite entry {x!r} at ({i}, {j})")
     if cols <= rows:
         at = list(zip(*a))
-        gram = [[sum(x * y for x, y in zip(ci, cj)) for cj in at] for ci in at]
+        gram = [[left_sum(x * y for x, y in zip(ci, cj)) for cj in at] for ci in at]
     else:
-        gram = [[sum(x * y for x, y in zip(ri, rj)) for rj in a] for ri in a]
+        gram = [[left_sum(x * y for x, y in zip(ri, rj)) for rj in a] for ri in a]
     return math.sqrt(max(0.0, symmetric_eigenvalues(gram)[-1]))

@@ -933,3 +933,12 @@ def test_jacobi_eigenvalues_with_exact_zeros_and_of_the_zero_matrix():
 def test_spectral_norm_refuses_non_finite_entries():
     with pytest.raises(ValueError, match=r"non-finite entry nan at \(1, 0\)"):
         linalg.spectral_norm([[1.0, 2.0], [float("nan"), 3.0]])
+
+
+def test_left_sum_adds_from_the_left_as_sum_did_up_to_python_3_11():
+    # the models' sums: 3.12's sum() of floats is compensated (its 1e16 + 1.0 - 1e16 is 1.0); left_sum
+    # is ((0 + v0) + v1) + ... on every version, as sum() was (0 + -0.0 is +0.0; nothing added is 0)
+    assert linalg.left_sum([1e16, 1.0, -1e16]) == 0.0 and math.fsum([1e16, 1.0, -1e16]) == 1.0
+    assert [math.copysign(1.0, linalg.left_sum(v)) for v in ([-0.0], [-0.0, -0.0])] == [1.0, 1.0]
+    assert linalg.left_sum([]) == 0
+    assert linalg.left_sum(x * x for x in (0.1, 0.2, 0.3)) == (0.1 * 0.1 + 0.2 * 0.2) + 0.3 * 0.3

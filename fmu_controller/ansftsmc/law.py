@@ -4,6 +4,7 @@ import math
 import operator
 from typing import NamedTuple
 
+from fmu_common.linalg import left_sum
 from fmu_common.traceable import choose
 from fmu_controller.sliding_mode import sig
 
@@ -61,7 +62,7 @@ def auxiliary_variable(e1, e2, gains):
 
 def regressor(q, dq):
     """Phi = [1, ||q||, ||q'||^2] of the uncertainty bound, Assumption 1 (eq. 10)."""
-    return [1.0, math.sqrt(sum(map(operator.mul, q, q))), sum(map(operator.mul, dq, dq))]
+    return [1.0, math.sqrt(left_sum(map(operator.mul, q, q))), left_sum(map(operator.mul, dq, dq))]
 
 
 def adaptive_gain_rate(hs_norm, phi, b_hat, gains):
@@ -102,5 +103,5 @@ def control_torque(q, dq, q_ref, dq_ref, ddq_ref, b_hat, gains, M0, bias0, funct
         S.append(s)
         hs.append(hsi)
         v.append(-ai + psi + k1 * x2 + lambda1 * s + lambda2 * sig(s, gamma) + b_phi * sw)
-    tau = [b - sum(map(operator.mul, row, v)) for b, row in zip(bias0, M0)]
-    return LawOutput(tau, S, math.sqrt(sum(map(operator.mul, hs, hs))), phi)
+    tau = [b - left_sum(map(operator.mul, row, v)) for b, row in zip(bias0, M0)]
+    return LawOutput(tau, S, math.sqrt(left_sum(map(operator.mul, hs, hs))), phi)

@@ -3,6 +3,8 @@ correction on the tracking error (docs/mathematics.md section 5)."""
 import operator
 from typing import NamedTuple
 
+from fmu_common.linalg import left_sum
+
 
 class CTCGains(NamedTuple):
     """Gains, one per joint; the defaults put both poles of each joint at -10 rad/s."""
@@ -17,5 +19,5 @@ def control_torque(q, dq, q_ref, dq_ref, ddq_ref, gains, M0, bias0):
     e1 = [x - r for x, r in zip(q, q_ref)]
     a = [ai - kd * (dx - dr) - kp * x1
          for ai, kd, dx, dr, kp, x1 in zip(ddq_ref, gains.Kd, dq, dq_ref, gains.Kp, e1)]
-    tau = [b + sum(map(operator.mul, row, a)) for b, row in zip(bias0, M0)]
+    tau = [b + left_sum(map(operator.mul, row, a)) for b, row in zip(bias0, M0)]
     return tau, e1

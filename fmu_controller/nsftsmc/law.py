@@ -4,7 +4,7 @@ import math
 from typing import NamedTuple
 
 from fmu_controller.sliding_mode import sig
-from fmu_common.linalg import symmetric_eigenvalues
+from fmu_common.linalg import left_sum, symmetric_eigenvalues
 
 
 class NSFTSMCGains(NamedTuple):
@@ -26,11 +26,11 @@ def control_torque(q, dq, q_ref, dq_ref, ddq_ref, gains, M0, bias0):
     e1 = [x - y for x, y in zip(q, q_ref)]
     e2 = [x - y for x, y in zip(dq, dq_ref)]
     S = [x1 + sig(x1, g1) + sig(x2, g2) for x1, x2, g1, g2 in zip(e1, e2, gains.Gamma1, gains.Gamma2)]
-    rho = (gains.b0 + gains.b1 * math.sqrt(sum(x * x for x in q)) + gains.b2 * math.sqrt(sum(x * x for x in dq))) \
-        / symmetric_eigenvalues(M0)[0]
-    norm = math.sqrt(sum(x * x for x in S))
+    rho = (gains.b0 + gains.b1 * math.sqrt(left_sum(x * x for x in q))
+           + gains.b2 * math.sqrt(left_sum(x * x for x in dq))) / symmetric_eigenvalues(M0)[0]
+    norm = math.sqrt(left_sum(x * x for x in S))
     unit = 0.0 if norm == 0.0 else (rho + gains.z1) / (norm + gains.delta)
     v = [gains.z2 * s + unit * s - a + (1.0 + g1 * abs(x1) ** (g1 - 1.0)) * sig(x2, 2.0 - g2) / g2
          for s, a, x1, x2, g1, g2 in zip(S, ddq_ref, e1, e2, gains.Gamma1, gains.Gamma2)]
-    tau = [b - sum(m * x for m, x in zip(row, v)) for b, row in zip(bias0, M0)]
+    tau = [b - left_sum(m * x for m, x in zip(row, v)) for b, row in zip(bias0, M0)]
     return tau, S

@@ -79,3 +79,21 @@ def test_a_controller_folder_made_by_a_test_builds_natively_as_its_python_fmu(tm
     assert len(runs[0]) == STEPS + 1 and runs[0] == runs[1]
     tau = outputs.index("tau[1]")
     assert len({values[tau] for _, values in runs[0]}) > STEPS // 2   # PD's torque, not a constant
+
+
+def test_the_models_code_sums_with_left_sum_not_the_builtin_sum():
+    # Python 3.12's sum() of floats is compensated: a model summing with it computes other bits on 3.12
+    # than on 3.11 and cannot be traced there (fmu_build/native/trace.py refuses it); the models'
+    # sums are fmu_common.linalg.left_sum, a left fold on every version. fmu_plant/robot_arm is left
+    # out: its parameters do not trace yet (fmu_build/native/README.md, "URDF robots")
+    import ast
+    from ansftsmc.build import ROOT, RUNTIME_PACKAGES
+
+    calls = []
+    for package in RUNTIME_PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            if path.is_relative_to(ROOT / "fmu_plant" / "robot_arm"):
+                continue
+            calls += [f"{path.relative_to(ROOT)}:{node.lineno}" for node in ast.walk(ast.parse(path.read_text()))
+                      if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "sum"]
+    assert calls == []

@@ -168,12 +168,13 @@ def test_a_controller_fmu_carries_the_nominal_model_of_its_plant_only(fmu_dir, t
 
 
 PD_LAW = '''"""PD control on the nominal model: tau = M0(q)(Kp e + Kd e') + C0 q' + G0, e = q_ref - q."""
+from fmu_common.linalg import left_sum
 
 
 def control_torque(q, dq, q_ref, dq_ref, kp, kd, M0, bias0):
     """``(tau, q - q_ref)``."""
     v = [kp * (r - x) + kd * (dr - dx) for x, dx, r, dr in zip(q, dq, q_ref, dq_ref)]
-    return [sum(m * a for m, a in zip(row, v)) + b for row, b in zip(M0, bias0)], [x - r for x, r in zip(q, q_ref)]
+    return [left_sum(m * a for m, a in zip(row, v)) + b for row, b in zip(M0, bias0)], [x - r for x, r in zip(q, q_ref)]
 '''
 PD_FMU = '''"""``PD.fmu``: PD control on the nominal model (:mod:`fmu_controller.pd.law`)."""
 from fmu_common.slave import positive

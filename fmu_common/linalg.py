@@ -5,7 +5,7 @@ Errors are :class:`ValueError` naming the problem (shapes, symmetry, definitenes
 """
 import math
 
-from fmu_common.traceable import choose, primitive, traced
+from fmu_common.traceable import choose, first, primitive, traced
 
 __all__ = ["left_sum", "transpose", "matvec", "matmul", "identity", "cholesky", "cholesky_solve", "solve_spd",
            "inverse_spd", "symmetric_eigenvalues", "spectral_norm"]
@@ -45,21 +45,27 @@ def _square(a, what="matrix"):
     rows, cols = _shape(a, what)
     if rows != cols:
         raise ValueError(f"{what} is not square: {rows} x {cols}")
-    for i, row in enumerate(a):
-        for j, x in enumerate(row):
-            if not math.isfinite(x):
-                raise ValueError(f"{what} has a non-finite entry {x!r} at ({i}, {j})")
+    _finite(a, what)
     return rows
+
+
+def _finite(a, what):
+    # the first entry that is not finite (x - x is not 0 for inf and nan): one check, not one per entry
+    bad, (i, j, x) = first((x - x != 0.0 for row in a for x in row),
+                           ((i, j, x) for i, row in enumerate(a) for j, x in enumerate(row)))
+    if bad:
+        raise ValueError(f"{what} has a non-finite entry {x!r} at ({i}, {j})")
 
 
 def _symmetric(a, what="matrix"):
     n = _square(a, what)
     scale = max(abs(x) for row in a for x in row)
-    for i in range(n):
-        for j in range(i):
-            if abs(a[i][j] - a[j][i]) > _SYMMETRY_TOLERANCE * scale:
-                raise ValueError(f"{what} is not symmetric: entry ({i}, {j}) = {a[i][j]!r}"
-                                 f" but ({j}, {i}) = {a[j][i]!r}")
+    pairs = [(i, j) for i in range(n) for j in range(i)]
+    if pairs:
+        bad, (i, j, x, y) = first((abs(a[i][j] - a[j][i]) > _SYMMETRY_TOLERANCE * scale for i, j in pairs),
+                                  ((i, j, a[i][j], a[j][i]) for i, j in pairs))
+        if bad:
+            raise ValueError(f"{what} is not symmetric: entry ({i}, {j}) = {x!r} but ({j}, {i}) = {y!r}")
     return n
 
 
@@ -219,10 +225,7 @@ def spectral_norm(a):
     """The spectral norm (largest singular value) of a matrix: ``sqrt(lambda_max)`` of the smaller of
     ``a^T a`` and ``a a^T``.  Raises ValueError if ``a`` is empty, ragged or has a non-finite entry."""
     rows, cols = _shape(a)
-    for i, row in enumerate(a):
-        for j, x in enumerate(row):
-            if not math.isfinite(x):
-                raise ValueError(f"matrix has a non-finite entry {x!r} at ({i}, {j})")
+    _finite(a, "matrix")
     if cols <= rows:
         at = list(zip(*a))
         gram = [[left_sum(x * y for x, y in zip(ci, cj)) for cj in at] for ci in at]

@@ -28,6 +28,24 @@ def select(condition, if_true, if_false):
     return traced(if_true, if_false)
 
 
+def first(conditions, rows):
+    """``(True, row)`` for the first true one of ``conditions`` and its row of ``rows`` (tuples of
+    numbers), else ``(False, rows[-1])``: where a model checks many values and reports the first bad
+    one.  On traced conditions a chain of selects (one fork of the native build for the check, not
+    one per value); every condition is computed, as the loop it replaces computes them while all hold."""
+    conditions, rows = list(conditions), [tuple(row) for row in rows]
+    if not any(getattr(c, "traced_select", None) is not None for c in conditions):
+        for c, row in zip(conditions, rows):
+            if c:
+                return True, row
+        return False, rows[-1]
+    found, row = False, rows[-1]
+    for c, candidate in zip(reversed(conditions), reversed(rows)):
+        found = select(c, True, found)
+        row = tuple(select(c, a, b) for a, b in zip(candidate, row))
+    return found, row
+
+
 def repeat(n, body, carry):
     """``for i in range(n): carry = body(i, *carry)``; returns the last ``carry`` (a tuple)."""
     traced = getattr(n, "traced_repeat", None)

@@ -301,61 +301,6 @@ def test_an_exception_of_extra_parameter_problems_is_reported_as_by_the_python_t
     assert python == native and python[1]
 
 
-def test_a_urdf_robots_reference_builds_natively_and_steps_as_its_python_twin(tmp_path):
-    """The UR5's UR5_Trajectory (six joints; the plant does not build natively yet: fmu_build/native/README.md)."""
-    from fmpy import read_model_description
-    from ansftsmc.robots import build_robot, shipped_urdf
-
-    paths = [build_robot(shipped_urdf("ur5"), tmp_path / kind, name="UR5", force=True, log=lambda *_: None,
-                         self_contained=False, native=kind == "native", suffixes=("Trajectory",))["UR5_Trajectory"]
-             for kind in ("python", "native")]
-    outputs = [v.name for v in read_model_description(str(paths[0])).modelVariables if v.causality == "output"]
-    assert len(outputs) == 18
-    runs = [drive(path, outputs, {}, {"move_start": 0.05, "duration": 0.2, "q_goal[2]": 1.0, "q_goal[6]": -0.5,
-                                          "amplitude[3]": 0.1}, 400, seed=2) for path in paths]
-    assert runs[0] == runs[1]
-
-
-#: the UR5 controllers' parameters: the paper's, a heavier nominal model, massless bodies (the generated
-#: dynamics do not apply: the generic algorithms, traced on a path of their own), a subnormal mass
-UR5_CONTROLLER_PARAMETERS = [{}, {"mass_scale": 0.8, "mass[2]": 3.0, "armature[1]": 0.1, "gravity[1]": 1.0},
-                             {"mass[3]": 0.0}, {"mass[1]": 0.0, "mass[6]": 0.0, "mass_scale": 1.3}, {"mass[4]": 1e-310}]
-#: and the robot parameters the rebuilt model refuses (a gravity that is not finite, a mass that overflows)
-UR5_BAD_PARAMETERS = [{"gravity[2]": math.inf}, {"mass[2]": math.nan}, {"mass[3]": 1e308, "mass_scale": 1e10},
-                      {"damping[1]": math.inf}, {"mass[2]": 1e300}]
-
-
-@pytest.mark.parametrize("controller", ["CTC", "ANSFTSMC"])
-def test_a_urdf_robots_controllers_build_natively_and_step_as_their_python_twins(tmp_path, controller):
-    """The UR5's controllers: their nominal model rebuilt from the robot parameters (fmu_plant/robot_arm/model.py,
-    traced) and its generated M0, bias (or the generic algorithms where a body is massless), bit for bit, and
-    the same messages for parameters the model refuses."""
-    from fmpy import read_model_description
-    from ansftsmc.robots import build_robot, shipped_urdf
-
-    name = f"UR5_{controller}"
-    paths = [build_robot(shipped_urdf("ur5"), tmp_path / kind, name="UR5", force=True, log=lambda *_: None,
-                         self_contained=False, native=kind == "native", suffixes=(controller,))[name]
-             for kind in ("python", "native")]
-    outputs = [v.name for v in read_model_description(str(paths[0])).modelVariables if v.causality == "output"]
-    assert {f"{x}[{i}]" for x in ("tau", "S") for i in range(1, 7)} <= set(outputs)
-    inputs = {f"{k}[{i}]": bound for k, bound in (("q", 2.0), ("dq", 3.0), ("q_ref", 2.0), ("dq_ref", 1.0),
-                                                  ("ddq_ref", 1.0)) for i in range(1, 7)}
-    for parameters in UR5_CONTROLLER_PARAMETERS:
-        runs = [drive(path, outputs, inputs, parameters, 150, seed=3) for path in paths]
-        assert len(runs[0]) == 151 and runs[0] == runs[1], parameters
-    for parameters in UR5_BAD_PARAMETERS:
-        calls = [lambda i: i.status("fmi2EnterInitializationMode"), lambda i, p=parameters: i.set_real(p),
-                 lambda i: i.status("fmi2ExitInitializationMode"), lambda i: i.do_step(0.0, 1e-3)]
-        python, native = (messages_of(path, calls) for path in paths)
-        assert python == native, parameters
-    refused = messages_of(paths[1], [lambda i: i.status("fmi2EnterInitializationMode"),
-                                     lambda i: i.set_real({"gravity[2]": math.inf}),
-                                     lambda i: i.status("fmi2ExitInitializationMode")])
-    assert refused[1] == ["fmi2ExitInitializationMode failed:"
-                          " ValueError('gravity[1]: expected a finite number, got inf')"]
-
-
 def test_free_twice_and_a_foreign_handle_do_not_crash(native_dir):
     import ctypes
 

@@ -356,7 +356,7 @@ def test_six_joint_laws_with_their_linear_algebra_give_pythons_bits(controller, 
 
 def test_a_urdf_robots_generated_dynamics_give_pythons_bits(tmp_path):
     """The UR5's generated straight-line dynamics (fmu_plant/robot_arm/codegen.py; ``from math import cos, sin``)
-    on traced q, q', tau and parameters p: forward dynamics (None where M(q) is singular) and M, bias."""
+    on traced q, q', tau and parameters p: forward dynamics (ok false where M(q) is singular) and M, bias."""
     import sys
     import types
 
@@ -375,8 +375,8 @@ def test_a_urdf_robots_generated_dynamics_give_pythons_bits(tmp_path):
             return [y for item in x for y in flat(item)] if isinstance(x, (list, tuple)) else [x]
 
         def forward(*a):
-            ddq = module.forward_dynamics(list(a[:n]), list(a[n:2 * n]), list(a[2 * n:3 * n]), list(a[3 * n:]))
-            return [-1.0] * n if ddq is None else ddq
+            ok, ddq = module.forward_dynamics(list(a[:n]), list(a[n:2 * n]), list(a[2 * n:3 * n]), list(a[3 * n:]))
+            return [ok, *ddq]
 
         def mass_and_bias(*a):
             return flat(module.mass_matrix_and_bias(list(a[:n]), list(a[n:2 * n]), list(a[2 * n:])))

@@ -195,21 +195,22 @@ class Emitter:
 
 
 def message(emitter, text, depth, trace):
-    """C that builds the Python message ``text`` (with the trace's placeholders) in ``text``."""
+    """C that builds the Python message ``text`` (with the trace's placeholders) in ``text``: one call of
+    rt_text_format, its template the text with a marker where each value goes."""
     emitter.line("{", depth)
     emitter.line("RtText text;", depth + 1)   # not t: that is the step's time
-    emitter.line("rt_text_init(&text);", depth + 1)
+    template, values = [], []
     for k, piece in enumerate(text.split("\x00")):
         if k % 2 == 0:
-            if piece:
-                emitter.line(f"rt_text_str(&text, {c_string(piece)});", depth + 1)
-        else:
-            node, precision = trace.nodes[placeholder_index(piece)], placeholder_precision(piece)
-            if precision is not None:    # f"{x:.6g}"
-                emitter.line(f"rt_text_g(&text, v{node.index}, {precision});", depth + 1)
-                continue
-            function = {"f": "rt_text_repr", "i": "rt_text_int", "b": "rt_text_bool"}[node.kind]
-            emitter.line(f"{function}(&text, v{node.index});", depth + 1)
+            template.append(piece.replace("\x01", "\x01\x01"))
+            continue
+        node, precision = trace.nodes[placeholder_index(piece)], placeholder_precision(piece)
+        if precision is not None and not 0 <= precision <= 9:
+            raise BuildError(f"the format .{precision}g in a message: only precisions 0 to 9")
+        template.append("\x01g" + str(precision) if precision is not None else "\x01" + {"f": "r", "i": "i", "b": "b"}[node.kind])
+        values.append(f"v{node.index}")
+    arguments = "".join(", " + v for v in values)
+    emitter.line(f"rt_text_format(&text, {c_string(''.join(template))}{arguments});", depth + 1)
     return "text.text"
 
 

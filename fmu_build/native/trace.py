@@ -10,10 +10,13 @@ Supported subset (anything else is a :class:`BuildError` naming the model's file
   * ``math.exp tanh sqrt cos sin copysign fabs isfinite isnan isinf ceil floor`` and its constants;
   * ``min``/``max`` (a select, with Python's order of comparison), ``all``/``any`` (a conjunction),
     ``sum`` (a left fold: CPython <= 3.11's float sum; refused on 3.12+, which compensates);
-  * ``fmu_common.traceable.choose`` (a select; the branch not taken cannot raise) and ``repeat`` (a
-    C loop over one traced body);
+  * ``fmu_common.traceable.choose`` (a select; the branch not taken cannot raise), ``select`` (of two
+    values already computed), ``first`` (the first of many checks that fails, as selects) and
+    ``repeat`` (a C loop over one traced body);
   * ``bool()`` of a symbol anywhere else (``if``, ``not``, ``and``): a fork -- both outcomes are
-    traced by running the model again (:func:`explore`) and become a C ``if``;
+    traced by running the model again (:func:`explore`) and become a C ``if``.  Inside a ``repeat()``
+    body or a ``choose()`` branch a fork must be a check: one of its sides ends the call with an error
+    (a raise, the model's ``fail``), in C an ``if`` that leaves from inside the loop;
   * ``repr``/``str``/``f"{x}"``/``f"{x!r}"`` of a symbol in a message: formatted at run time as Python does;
   * the model's ``self.log(message, status)`` (a warning, say): logged where Python logs it;
   * a ``try``/``except`` of the model's around operations that can raise (``except OverflowError``):

@@ -1,5 +1,6 @@
 /* Message text as Python formats it: repr of a float (the shortest digits that read back to the
    same double, laid out as CPython's float_repr_style 'short'), of an integer, of a bool. */
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -99,6 +100,39 @@ void rt_text_g(RtText *t, double x, int precision) {
     }
     snprintf(out, sizeof out, "%.*g", precision, x);
     rt_text_str(t, out);
+}
+
+/* A message in one call: `template` with a value after each marker \001K (K: 'r' repr, 'i' int, 'b' bool,
+   'g' then one digit: format(x, ".<digit>g")); \001\001 is \001 itself.  The values are doubles. */
+void rt_text_format(RtText *t, const char *template, ...) {
+    va_list values;
+    const char *p = template;
+    char one[2] = {0, 0};
+    rt_text_init(t);
+    va_start(values, template);
+    while (*p != '\0') {
+        if (*p != '\001') {
+            one[0] = *p++;
+            rt_text_str(t, one);
+            continue;
+        }
+        switch (p[1]) {
+        case 'r': rt_text_repr(t, va_arg(values, double)); p += 2; break;
+        case 'i': rt_text_int(t, va_arg(values, double)); p += 2; break;
+        case 'b': rt_text_bool(t, va_arg(values, double)); p += 2; break;
+        case 'g':
+            if (p[2] >= '0' && p[2] <= '9') {
+                rt_text_g(t, va_arg(values, double), p[2] - '0');
+                p += 3;
+                break;
+            }
+            p += 2;
+            break;
+        case '\001': rt_text_str(t, "\001"); p += 2; break;
+        default: p += p[1] != '\0' ? 2 : 1; break;
+        }
+    }
+    va_end(values);
 }
 
 /* ---- primitives: what has a data-dependent loop, the Python's operations in its order ---- */

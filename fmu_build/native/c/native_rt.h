@@ -106,6 +106,7 @@ void rt_text_repr(RtText *t, double x);   /* Python's repr(float) */
 void rt_text_int(RtText *t, double x);    /* Python's repr(int) of an integral double */
 void rt_text_bool(RtText *t, double x);   /* "True" / "False" */
 void rt_text_g(RtText *t, double x, int precision);   /* Python's format(x, ".<precision>g") */
+void rt_text_format(RtText *t, const char *template, ...);   /* a message in one call: native_rt.c */
 
 /* FmuSlave._apply_start_values: the values of <resources>/start_values.json into m (of model), if
    the file is there; 1 and the message in error if it cannot be used (the values before the problem

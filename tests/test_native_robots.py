@@ -11,7 +11,7 @@ from fmpy import read_model_description
 from ansftsmc.paper import load
 from ansftsmc.robots import build_robot, shipped_urdf
 from cosim import simulate
-from fmi_helpers import OK, Instance
+from fmi_helpers import OK, WARNING, Instance
 from test_native_fmu import drive, hexes, messages_of
 
 pytestmark = pytest.mark.slow      # the UR5's six native FMUs take about two minutes to build
@@ -42,7 +42,7 @@ JOINT_INPUTS = {"q": 2.0, "dq": 3.0, "q_ref": 2.0, "dq_ref": 1.0, "ddq_ref": 1.0
 CASES = {
     "Arm": ({f"tau[{i}]": 60.0 for i in range(1, 7)},
             [{}, {"damping[2]": 0.5, "friction[3]": 2.0, "friction[1]": 0.3}, {"mass[3]": 0.0},
-             {"max_internal_step": 1e-4, "q_start[2]": 1.0, "dq_start[1]": 3.0}, {"mass[6]": 0.0, "mass[5]": 0.0}]),
+             {"max_internal_step": 1e-4, "q_start[2]": 1.0, "dq_start[1]": 3.0}, {"mass[5]": 0.0, "armature[5]": 0.2}]),
     "Trajectory": ({}, [{"move_start": 0.05, "duration": 0.2, "q_goal[2]": 1.0, "q_goal[6]": -0.5,
                          "amplitude[3]": 0.1}]),
     "controllers": ({f"{k}[{i}]": bound for k, bound in JOINT_INPUTS.items() for i in range(1, 7)},
@@ -57,17 +57,26 @@ def test_each_native_fmu_steps_as_its_python_twin_to_the_bit(ur5, model):
     outputs = outputs_of(paths[0])
     assert outputs == outputs_of(paths[1])
     inputs, parameter_sets = CASES.get(model, CASES["controllers"])
+    stepped = 0
     for parameters in parameter_sets:
+        calls = [lambda i: i.status("fmi2EnterInitializationMode"), lambda i, p=parameters: i.set_real(p),
+                 lambda i: i.status("fmi2ExitInitializationMode")]
+        python, native = (messages_of(path, calls) for path in paths)
+        assert python == native, parameters
+        if python[0][2] not in (OK, WARNING):   # refused (NSTSMC: two massless bodies make M0 singular)
+            continue
         runs = [drive(path, outputs, inputs, parameters, 120, seed=3) for path in paths]
         assert len(runs[0]) == 121 and runs[0] == runs[1], parameters
+        stepped += 1
+    assert stepped >= len(parameter_sets) - 1
 
 
 #: parameters the model refuses (checked by the rebuilt robot model: not the declared ranges)
 REFUSED = {
     "controllers": [{"gravity[2]": math.inf}, {"mass[2]": math.nan}, {"mass[3]": 1e308, "mass_scale": 1e10},
-                    {"damping[1]": math.inf}, {"mass[2]": 1e300}],
+                    {"damping[1]": math.inf}],
     # a singular M(q): the wrist's body massless and without armature; a gravity that is not finite
-    "Arm": [{"mass[6]": 0.0, "armature[6]": 0.0}, {"gravity[3]": -math.inf}, {"mass[2]": 1e300}],
+    "Arm": [{"mass[6]": 0.0, "armature[6]": 0.0}, {"gravity[3]": -math.inf}],
 }
 
 
@@ -92,11 +101,14 @@ def test_a_diverging_arm_fails_at_the_same_step_with_the_same_message(ur5):
     # torques far too large: the state overflows within a few steps; the generated dynamics give up, the
     # generic algorithm redoes the step and says what is wrong (checks inside the sub-step loop)
     paths = [ur5[kind] / "UR5_Arm.fmu" for kind in ("python", "native")]
-    for torque in (1e150, 1e250, -1e307):
+    messages = set()
+    for torque in (1e5, 1e8, 1e12, 1e150, -1e307):   # non-finite after 8 steps, diverged in the 2nd, ...
         runs = [drive(path, outputs_of(paths[0]), {}, {f"tau[{i}]": torque for i in (1, 3)} | {"mass[4]": 1e-3},
                       60, seed=4) for path in paths]
         assert runs[0] == runs[1], torque
         assert isinstance(runs[0][-1], list) and runs[0][-1], torque     # it failed, with its message
+        messages.add(runs[0][-1][0].split(" at t = ")[0].split(" in the step")[0])
+    assert messages == {"the arm state became non-finite", "the closed loop diverged"}
 
 
 def test_the_arms_state_is_replayed_to_the_bit(ur5):

@@ -20,13 +20,21 @@ import pytest
 
 import fmu_build
 from ansftsmc.build import build_fmu, model_class, model_source
-from ansftsmc.paper import paper_system
+from ansftsmc.paper import load, paper_system, read, scenario_components
+from ansftsmc.robots import build_robot, shipped_urdf
 from cosim import simulate
+from cosim.system import enumeration_value, model_description
 from fmu_build import BuildError
 from fmu_build.native import platforms as P
 from fmu_build.native.compiler import CFLAGS
 
 MODELS = {name: model_class(name) for name in ("PaperTrajectory", "TwoLinkArm", "ANSFTSMC", "CTC")}
+#: the closed UR5 loop (ansftsmc/scenarios/ur5.toml): its components' FMUs, built from the shipped URDF
+UR5_COMPONENTS = {c: Path(f).stem for c, f in scenario_components("ur5").items()}   # {component: model}
+UR5_MODELS = tuple(UR5_COMPONENTS.values())
+UR5_SECONDS = read("ur5").data["stop_time"]   # the scenario's whole run
+#: the FMU files of the models that are no registry class (the UR5's), filled by the fixture
+FMU_FILES = {}
 LINUX, WINDOWS, ARM = (P.BY_NAME[n] for n in ("x86_64-linux", "x86_64-windows", "aarch64-linux"))
 CROSS = (WINDOWS, ARM)
 #: the runs compared with Linux x86-64's: a platform, the host's extra argument.  Windows starts an x64
@@ -140,7 +148,17 @@ def value(text):
 
 @functools.lru_cache(maxsize=None)
 def variables(model):
-    return {v.name: v for v in MODELS[model](instance_name="x").variables}
+    """{name: variable} with ``value_reference``, ``base_type`` (an enumeration's "Integer") and ``causality``:
+    the registry model's class, else its FMU's model description."""
+    if model in MODELS:
+        return {v.name: v for v in MODELS[model](instance_name="x").variables}
+    return {v.name: Variable(v.valueReference, "Integer" if v.type == "Enumeration" else v.type, v.causality)
+            for v in model_description(FMU_FILES[model]).modelVariables}
+
+
+class Variable:
+    def __init__(self, value_reference, base_type, causality):
+        self.value_reference, self.base_type, self.causality = value_reference, base_type, causality
 
 
 class Plan:
@@ -305,13 +323,66 @@ def add_loop(plan, switching, stop_time=LOOP_SECONDS, h=1e-3):
         plan.call("terminate", slots[c])
 
 
-def the_plan(fmus):
+def inbound_of(system):
+    """{component: [(source, [(output, input)])]}: its inputs grouped per source as cosim.master groups them
+    (in the order the connections first name the pair)."""
+    inbound = {c: {} for c in system.step_order()}
+    for source, target in system.connections:
+        (sc, sv), (tc, tv) = source.split(".", 1), target.split(".", 1)
+        inbound[tc].setdefault(sc, []).append((sv, tv))
+    return {c: list(groups.items()) for c, groups in inbound.items()}
+
+
+def add_system_loop(plan, prefix, system, stop_time, h):
+    """A scenario's loop (a cosim System: its FMUs, order, parameters and connections) as cosim.master runs
+    it, as :func:`add_loop`; the slots are ``prefix`` + component."""
+    order, inbound = system.step_order(), inbound_of(system)
+    model = {c: Path(system.components[c]).stem for c in order}
+    slots = {c: f"{prefix}{c}" for c in order}
+    for c in order:
+        plan.load(slots[c], model[c])
+    for c in order:
+        plan.call("reset", slots[c])
+    for c in order:
+        plan.call("setup", slots[c])
+        plan.call("enter", slots[c])
+        described = {v.name: v for v in model_description(system.components[c]).modelVariables}
+        plan.set(slots[c], {name: enumeration_value(described[name], x) if described[name].type == "Enumeration"
+                            else x for name, x in system.parameters.get(c, {}).items()})
+    copy = lambda c: [plan.copy(slots[s], slots[c], pairs) for s, pairs in inbound[c]]   # noqa: E731
+    for c in order:
+        copy(c)
+        plan.call("exit", slots[c])
+    record = lambda: [plan.get(slots[c], outputs(model[c])) for c in order]   # noqa: E731
+    record()
+    n_steps = int(np.ceil(stop_time / h - 1e-9))
+    for k in range(n_steps):
+        t = 0.0 + k * h
+        step = min(h, stop_time - t) if k == n_steps - 1 else h
+        for c in order:
+            copy(c)
+            plan.step(slots[c], t, step)
+        record()
+    for c in order:
+        plan.call("terminate", slots[c])
+
+
+def ur5_scenario(fmu_dir):
+    return load("ur5", fmu_dir=fmu_dir)
+
+
+def the_plan(fmus, fmu_dir, ur5=True):
+    """Every drive, the error paths, the paper loop with either switching, then (``ur5``) the UR5 loop."""
     plan = Plan(fmus)
     for k, (model, inputs, parameters) in enumerate(DRIVES):
         add_drive(plan, k, model, inputs, parameters)
     add_errors(plan)
     for switching in (1, 2):
         add_loop(plan, switching)
+    if ur5:
+        scenario = ur5_scenario(fmu_dir)
+        assert scenario.master == "gauss-seidel"
+        add_system_loop(plan, "ur5", scenario.system, UR5_SECONDS, scenario.step_size)
     return plan
 
 
@@ -332,8 +403,14 @@ def platform_runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("platforms")
     fmu_dir = root / "fmus"
     libraries = {p.name: {} for p in (*P.PLATFORMS, )} | {"record": {}}
-    for model in MODELS:
-        path = build_fmu(model, fmu_dir, force=True, log=_no_log, native=True, platforms=("linux64", "win64"))
+    built = {model: build_fmu(model, fmu_dir, force=True, log=_no_log, native=True, platforms=("linux64", "win64"))
+             for model in MODELS}
+    suffixes = tuple(model.rsplit("_", 1)[1] for model in UR5_MODELS)
+    robot = build_robot(shipped_urdf("ur5"), fmu_dir, name="UR5", force=True, log=_no_log, self_contained=False,
+                        native=True, suffixes=suffixes, platforms=("linux64", "win64"))
+    assert sorted(robot) == sorted(UR5_MODELS)
+    FMU_FILES.update(robot)
+    for model, path in (built | robot).items():
         unzipped = root / model
         guid, files = sources_of(path, unzipped)
         libraries[LINUX.name][model] = (unzipped / LINUX.binary(model, 2), guid)
@@ -345,7 +422,7 @@ def platform_runs(tmp_path_factory):
         record = P.build_library(LINUX, [*files, C_HOST / "libm_record.c"], root / f"{model}-record.so",
                                  [unzipped / "sources"], (f'-DRECORD_NAME="{model}"', "-Wl,-Bsymbolic", "-ldl"))
         libraries["record"][model] = (record, guid)
-    plan = the_plan({m: (f"@{m}@", libraries[LINUX.name][m][1]) for m in MODELS})
+    plan = the_plan({m: (f"@{m}@", guid) for m, (_, guid) in libraries[LINUX.name].items()}, fmu_dir)
     runs, probes, hosts = {}, {}, {}
     for target in P.PLATFORMS:
         host = compile_program(target, [C_HOST / "platform_host.c"], root / f"host-{target.name}")
@@ -397,6 +474,22 @@ def test_the_linux64_host_runs_the_closed_loop_as_the_python_loop_to_the_bit(pla
 
 
 @pytest.mark.slow
+def test_the_linux64_host_runs_the_closed_ur5_loop_as_the_python_loop_to_the_bit(platform_runs):
+    """The UR5 scenario (ansftsmc/scenarios/ur5.toml) in the C host on the linux64 binaries = cosim.simulate
+    of the scenario on the same FMUs, every output of every component (over UR5_SECONDS)."""
+    _, values = parsed(platform_runs["runs"][LINUX.name])
+    scenario = ur5_scenario(platform_runs["fmu_dir"])
+    python = simulate(scenario.system, stop_time=UR5_SECONDS, step_size=scenario.step_size, master=scenario.master)
+    assert len(python) == round(UR5_SECONDS / scenario.step_size) + 1
+    assert len(python.dtype.names) == 1 + sum(len(outputs(m)) for m in UR5_MODELS)   # time and every output
+    for c, model in UR5_COMPONENTS.items():
+        host = np.array(values[f"ur5{c}"])
+        assert host.shape == (len(python), len(outputs(model)))
+        for j, name in enumerate(outputs(model)):
+            assert np.array_equal(python[f"{c}.{name}"].view(np.uint64), host[:, j].view(np.uint64)), (c, name)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_every_call_status_and_message_is_the_same_on_each_platform(platform_runs, variant):
     linux, other = (parsed(platform_runs["runs"][p])[0] for p in (LINUX.name, variant))
@@ -414,7 +507,8 @@ def libm_agreement(platform_runs):
     max(1, |f|))}}}: the platform's C library against glibc x86-64 on the arguments the models passed."""
     root, records = platform_runs["root"], platform_runs["root"] / "records"
     table = {variant: {} for variant in VARIANTS}
-    arguments = {m: np.unique(np.fromfile(records / f"{m}.bin", dtype=np.uint64).reshape(-1, 3), axis=0) for m in MODELS}
+    arguments = {m: np.unique(np.fromfile(records / f"{m}.bin", dtype=np.uint64).reshape(-1, 3), axis=0)
+                 for m in (*MODELS, *UR5_MODELS)}
     np.concatenate(list(arguments.values())).tofile(root / "libm-args.bin")   # one run per platform: one Wine start
     results = {}
     for variant, (target, options) in {LINUX.name: (LINUX, ()), **VARIANTS}.items():
@@ -470,7 +564,8 @@ def max_scaled(a, b):
 
 
 SLOT_MODELS = {"bad": ["ANSFTSMC"], "arm": ["TwoLinkArm"]} | {f"{c}{s}": list(LOOP.values()) for c in ORDER
-                                                             for s in (1, 2)}
+                                                             for s in (1, 2)} \
+    | {f"ur5{c}": list(UR5_MODELS) for c in UR5_COMPONENTS}   # a closed loop's outputs depend on every model
 
 
 def models_of(slot):
@@ -517,9 +612,11 @@ def rebuilt_by_fmpy(fmu, directory, compiler=None):
 @pytest.mark.slow
 def test_fmpy_rebuilds_each_binary_from_the_fmus_sources_to_the_same_bits(platform_runs):
     """The FMU's sources build with fmpy's own CMake flags: the same results to the bit on x86-64; on
-    aarch64 too, where gcc -O3 would fuse a*b+c into FMAs but for the sources' FP_CONTRACT pragma."""
+    aarch64 too, where gcc -O3 would fuse a*b+c into FMAs but for the sources' FP_CONTRACT pragma.  The
+    paper models' (not the UR5's: the plan without its loop, the Linux run's lines up to it)."""
     root, runs = platform_runs["root"], platform_runs["runs"]
-    plan = the_plan({m: (f"@{m}@", platform_runs["libraries"][LINUX.name][m][1]) for m in MODELS})
+    plan = the_plan({m: (f"@{m}@", platform_runs["libraries"][LINUX.name][m][1]) for m in MODELS},
+                    platform_runs["fmu_dir"], ur5=False)
     for target in (LINUX, ARM):
         paths = {}
         for model in MODELS:
@@ -529,5 +626,6 @@ def test_fmpy_rebuilds_each_binary_from_the_fmus_sources_to_the_same_bits(platfo
             paths[f"@{model}@"] = target.host_path(library)
         lines = run_program(target, platform_runs["hosts"][target.name],
                             plan.write(root / f"plan-fmpy-{target.name}.txt", paths))
-        assert [x for x in lines if not x.startswith("x87")] == \
-            [x for x in runs[LINUX.name] if not x.startswith("x87")], target.name
+        linux = [x for x in runs[LINUX.name] if not x.startswith("x87")]
+        lines = [x for x in lines if not x.startswith("x87")]
+        assert lines == linux[:len(lines)] and linux[len(lines)].startswith("load ur5"), target.name

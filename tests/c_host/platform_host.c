@@ -53,7 +53,7 @@ typedef struct {
     fmi2DoStepTYPE *do_step;
 } Slot;
 
-#define MAX_SLOTS 16
+#define MAX_SLOTS 32
 #define MAX_VALUES 256
 static Slot slots[MAX_SLOTS];
 static int n_slots = 0;

@@ -1,8 +1,8 @@
 """Native FMUs for every platform of fmu_build/native/platforms.py, run where they run: one FMI 2.0 host of
 the tests' own (tests/c_host/platform_host.c) built for each platform drives each model's binary (Linux
-x86-64 natively, Windows x86-64 under Wine, Linux aarch64 under qemu) and the closed paper loop; every
-platform's run is compared with the Linux x86-64 run, which is compared with the Python loop
-(cosim.simulate).  Where the C libraries' pow/exp/tanh/sin/cos differ (measured by
+x86-64 natively, Windows x86-64 under Wine, Linux aarch64 under qemu), the closed paper loop and the closed
+UR5 loop (ansftsmc/scenarios/ur5.toml, its FMUs built from the shipped URDF); every platform's run is
+compared with the Linux x86-64 run, whose loops are compared with the Python loops (cosim.simulate).  Where the C libraries' pow/exp/tanh/sin/cos differ (measured by
 tests/c_host/libm_probe.c on the very arguments the models pass, recorded by libm_record.c), the outputs
 may differ: bounded, and only for the models that call a function that differs."""
 import functools

@@ -298,5 +298,5 @@ def test_validate_native_validates_each_native_fmu(native_dir, not_native, tmp_p
 
 def test_the_fmu_page_names_the_models_that_build_natively_today(not_native):
     text = (Path(__file__).resolve().parent.parent / "docs" / "fmus.md").read_text()
-    stated = re.search(r"Today these build natively: (.*?)\. ", text, re.DOTALL).group(1)
+    stated = re.search(r"Every model builds natively: (.*?), and a\s+URDF", text, re.DOTALL).group(1)
     assert re.findall(r"`(\w+)`", stated) == [name for name in BY_NAME if name not in not_native]

@@ -10,7 +10,7 @@ import pytest
 from fmu_build.native.compiler import C_DIR, compile_shared
 from fmu_build.native.kernel import c_function, trace_function
 from fmu_build.native.trace import EXCEPTIONS, BuildError
-from fmu_common.traceable import choose, repeat
+from fmu_common.traceable import choose, first, repeat, select
 from fmu_controller.ansftsmc import law
 from fmu_controller.sliding_mode import sig
 from fmu_plant.two_link_arm.dynamics import NOMINAL_ARM, TRUE_ARM, ArmConstants, mass_matrix_and_bias
@@ -132,11 +132,37 @@ def caught_overflow(x, y, z):
     return p, q, r
 
 
-@pytest.mark.parametrize("function", [arithmetic, powers_and_math, selects_and_forks, caught_overflow])
+def checked_root(y):
+    if y > 9.0:
+        raise ValueError(f"{y!r} is too large")
+    return math.sqrt(y)
+
+
+def checks_in_loops_and_branches(x, y, z):
+    """A check inside a repeat() body (its raise leaves the loop, naming the step), one inside a choose()
+    branch (only where the branch is taken), the first of several checks that fails (traceable.first) and
+    a select."""
+    n = max(1, math.ceil(abs(z) * 3.0 - 1e-9))
+
+    def body(i, a):
+        a = a * 1.5 + y
+        if abs(a) > 50.0:
+            raise ValueError(f"the sum left its range at step {i}: {a!r}")
+        return (a,)
+    (a,) = repeat(n, body, (x,))
+    b = choose(y > 0.0, lambda: checked_root(y), lambda: -y)
+    bad, (k, v) = first([x > 2.0, y > 2.5, z > 2.8], [(0, x), (1, y), (2, z)])
+    if bad:
+        raise ValueError(f"input {k} is {v!r}, above its bound")
+    return a, b, select(x > y, x, y)
+
+
+@pytest.mark.parametrize("function", [arithmetic, powers_and_math, selects_and_forks, caught_overflow,
+                                      checks_in_loops_and_branches])
 def test_traced_functions_give_pythons_bits_and_exceptions_in_c(function, tmp_path):
     compared, raised = check(function, 3, tmp_path)
     assert compared == 4000
-    if function in (powers_and_math, selects_and_forks):
+    if function in (powers_and_math, selects_and_forks, checks_in_loops_and_branches):
         assert 0 < raised < compared      # the exceptions are compared too, not only the values
 
 
@@ -204,12 +230,17 @@ def untraceable_range(x):
     return total
 
 
+def untraceable_branch_in_a_loop(x):
+    return repeat(2, lambda i, a: (a + 1.0 if a > 0.0 else a - 1.0,), (x,))[0]
+
+
 @pytest.mark.parametrize("function, what", [(untraceable_format, "the format '.3g'"),
-                                            (untraceable_range, "a traced value as an integer")])
-def test_what_cannot_be_traced_is_a_build_error_naming_the_line(function, what):
+                                            (untraceable_range, "a traced value as an integer"),
+                                            (untraceable_branch_in_a_loop, "a data-dependent branch inside a repeat() body")])
+def test_what_cannot_be_traced_is_a_build_error_naming_the_line(function, what, tmp_path):
     with pytest.raises(BuildError) as error:
-        trace_function(function, 1)
-    line = function.__code__.co_firstlineno + (1 if function is untraceable_format else 2)
+        c_function("f", trace_function(function, 1))
+    line = function.__code__.co_firstlineno + {untraceable_format: 1, untraceable_range: 2}.get(function, 1)
     assert f"test_native_fmu_trace.py:{line}: {what}" in str(error.value)
 
 

@@ -59,7 +59,7 @@ class Used:
                 if key in self.nodes:
                     continue
                 self.nodes.add(key)
-                pending.extend([x.n, *x.inits, *x.results, *x.phis])
+                pending.extend([x.n, *x.inits, *(x.results or ()), *x.phis])   # None: left from its body
                 pending.extend(self._checked(x.block))
                 continue
             if not isinstance(x, Sym) or trace.key(x.index) in self.nodes:

@@ -16,7 +16,10 @@ CONFIG = mutation.load_config()
 
 
 def qualified_names(path):
-    """The qualified names the mutator's function patterns match (``Class.method``, ``<module>``)."""
+    """The qualified names the mutator's function patterns match (``Class.method``, ``<module>``; a C file's
+    function names and ``<file>``)."""
+    if path.endswith(mutation.C_SUFFIXES):
+        return mutation.c_function_names(path)
     names = {"<module>"}
 
     def walk(node, scope):

@@ -306,8 +306,10 @@ def _is_expression(node):
 
 def mutants_of(path, functions=None, root=REPO):
     """Every mutant of the file ``path`` (relative to ``root``), in source order; each checked to parse
-    and to change the module's AST."""
+    and to change the module's AST; a C file's (``.c``, ``.h``): :func:`c_mutants_of`."""
     rel = str(Path(path))
+    if rel.endswith(C_SUFFIXES):
+        return c_mutants_of(rel, functions, root)
     source_bytes = (root / rel).read_bytes()
     source = source_bytes.decode()
     tree = ast.parse(source)
@@ -340,6 +342,206 @@ def mutants_of(path, functions=None, root=REPO):
         mutant.key = f"{base}#{seen[base]}"
         mutants.append(mutant)
     return mutants
+
+
+# ---------------------------------------------------------------------------------------------
+# mutants of C (the native FMUs' runtime and plumbing): by text, one line at a time
+# ---------------------------------------------------------------------------------------------
+
+C_SUFFIXES = (".c", ".h")
+#: binary operators, written with a space either side (the sources' style: a pointer's ``*``, a unary
+#: minus, ``->``, ``<<`` in ``#include <...>`` are not); longest first
+C_BINARY = {"<=": "<", ">=": ">", "==": "!=", "!=": "==", "<": "<=", ">": ">=",
+            "&&": "||", "||": "&&", "+=": "-=", "-=": "+=", "*=": "/=", "/=": "*=", "|=": "&=", "&=": "|=",
+            "<<": ">>", ">>": "<<", "+": "-", "-": "+", "*": "/", "/": "*", "&": "|", "|": "&"}
+C_OPERATOR_NAME = {"<=": "relational", ">=": "relational", "==": "relational", "!=": "relational",
+                   "<": "relational", ">": "relational", "&&": "logical", "||": "logical",
+                   "+=": "assign", "-=": "assign", "*=": "assign", "/=": "assign", "|=": "assign", "&=": "assign",
+                   "<<": "bitwise", ">>": "bitwise", "&": "bitwise", "|": "bitwise",
+                   "+": "arithmetic", "-": "arithmetic", "*": "arithmetic", "/": "arithmetic"}
+_C_BINARY_RE = re.compile(r"(?<=\s)(" + "|".join(re.escape(k) for k in sorted(C_BINARY, key=len, reverse=True))
+                          + r")(?=\s)")
+_C_NUMBER_RE = re.compile(r"(?<![\w.])(0[xX][0-9a-fA-F]+|\d+\.\d*(?:[eE][-+]?\d+)?|\d+[eE][-+]?\d+|\d+)([uUlL]*)(?![\w.])")
+_C_TYPES = {"int", "char", "double", "float", "long", "short", "unsigned", "signed", "void", "size_t", "const",
+            "static", "struct", "enum", "union", "typedef", "extern", "inline", "FILE", "uint8_t", "uint16_t",
+            "uint32_t", "uint64_t", "int32_t", "int64_t", "intptr_t", "uintptr_t", "ptrdiff_t", "va_list", "register",
+            "volatile", "_Bool", "bool"}
+#: a declaration by a type name of the project's or FMI's: ``Json j;``, ``RtText *t = ...``, ``fmi2Real x, y;``
+_C_NAMED_TYPE_DECLARATION = re.compile(r"^(?:[A-Z]\w*|fmi[23]\w*)\s+[*\s]*\w+\s*(?:=|;|,|\[)")
+_C_CONTROL = ("if", "else", "for", "while", "do", "switch", "case", "default", "return", "goto")
+
+
+def _c_lines(source):
+    """``[(line, code, text, skipped, function)]``: ``code`` is the line with comments and the insides of
+    string and character literals blanked (``\\x01``), ``text`` the line without its comments (for keys);
+    ``skipped``: a preprocessor line (or its continuation) or one with no code; ``function``: the name of
+    the C function the line is in, or ``<file>``."""
+    out = []
+    in_comment = False
+    in_directive = False
+    depth, current, candidate = 0, None, None
+    for line in source.split("\n"):
+        directive = in_directive or (not in_comment and line.lstrip().startswith("#"))
+        in_directive = directive and line.rstrip().endswith("\\")
+        kinds = []   # per character: c(ode), m (comment), s (inside a literal)
+        k, state = 0, "comment" if in_comment else "code"
+        while k < len(line):
+            ch = line[k]
+            if state == "comment":
+                if line.startswith("*/", k):
+                    kinds += "mm"
+                    k += 2
+                    state = "code"
+                    continue
+                kinds.append("m")
+            elif state in ("string", "char"):
+                if ch == "\\" and k + 1 < len(line):
+                    kinds += "ss"
+                    k += 2
+                    continue
+                if ch == ('"' if state == "string" else "'"):
+                    kinds.append("c")
+                    state = "code"
+                else:
+                    kinds.append("s")
+            elif line.startswith("/*", k):
+                kinds += "mm"
+                k += 2
+                state = "comment"
+                continue
+            elif line.startswith("//", k):
+                kinds += "m" * (len(line) - k)
+                break
+            else:
+                kinds.append("c")
+                if ch in "\"'":
+                    state = "string" if ch == '"' else "char"
+            k += 1
+        in_comment = state == "comment"
+        code = "".join(ch if kind == "c" else "\x01" for ch, kind in zip(line, kinds))
+        text = "".join(" " if kind == "m" else ch for ch, kind in zip(line, kinds))
+        function = current
+        if not directive:
+            for k, ch in enumerate(code):
+                if ch == "(" and depth == 0 and candidate is None and current is None:
+                    found = re.search(r"(\w+)\s*$", code[:k])
+                    candidate = found.group(1) if found else None
+                elif ch == "{":
+                    if depth == 0 and candidate is not None:
+                        current = candidate
+                        function = function or current
+                    depth += 1
+                elif ch == "}":
+                    depth -= 1
+                    if depth == 0:
+                        current = candidate = None
+                elif ch == ";" and depth == 0:
+                    candidate = None
+        skipped = directive or not code.replace("\x01", "").strip()
+        out.append((line, code, text, skipped, function or "<file>"))
+    return out
+
+
+def _c_declaration(code):
+    text = code.strip()
+    first = re.match(r"\w+", text)
+    if first and first.group(0) in _C_TYPES:
+        return True
+    return bool(_C_NAMED_TYPE_DECLARATION.match(text))
+
+
+def _c_matching_paren(code, open_at):
+    depth = 0
+    for k in range(open_at, len(code)):
+        if code[k] == "(":
+            depth += 1
+        elif code[k] == ")":
+            depth -= 1
+            if depth == 0:
+                return k
+    return None
+
+
+def _c_number(text, suffix):
+    """The alternatives of a C number literal (integers n -> n + 1, and 1 -> 0; a float x -> x + 1)."""
+    if text[:2] in ("0x", "0X"):
+        value = int(text, 16)
+        digits = f"{value + 1:x}" if text[2:] == text[2:].lower() else f"{value + 1:X}"
+        return [text[:2] + digits + suffix]
+    if re.fullmatch(r"\d+", text):
+        if len(text) > 1 and text.startswith("0"):
+            return []   # octal: none in the sources
+        value = int(text)
+        return [f"{value + 1}{suffix}"] + ([f"0{suffix}"] if value == 1 else [])
+    return [repr(float(text) + 1.0) + suffix]
+
+
+def _c_sites(line, code, previous):
+    """``[(operator, start, stop, replacement)]`` of one line (offsets in the line)."""
+    sites = []
+    declaration = _c_declaration(code)
+    for match in _C_BINARY_RE.finditer(code):
+        op = match.group(1)
+        sites.append((C_OPERATOR_NAME[op], match.start(), match.end(), C_BINARY[op]))
+    brackets = [(m.start(), m.end()) for m in re.finditer(r"\[[^\]]*\]", code)] if declaration else []
+    for match in _C_NUMBER_RE.finditer(code):
+        if any(a <= match.start() < b for a, b in brackets):
+            continue   # an array's size in a declaration
+        for text in _c_number(match.group(1), match.group(2)):
+            sites.append(("number", match.start(), match.end(), text))
+    for match in re.finditer(r"\bif\s*\(", code):
+        close = _c_matching_paren(code, match.end() - 1)
+        if close is not None:
+            condition = line[match.end():close]
+            sites.append(("negate", match.end(), close, f"!({condition})"))
+    for match in re.finditer(r"\breturn\b([^;]*);", code):
+        value = line[match.start(1):match.end(1)].strip()
+        if value and value != "NULL":
+            sites.append(("return", match.start(), match.end(), "return 1;" if value == "0" else "return 0;"))
+    text = code.strip()
+    first = re.match(r"\w+", text)
+    previous = previous.strip()
+    starts_statement = previous.endswith((";", "{", "}")) or previous == "else" or previous.endswith(" else") or \
+        (re.match(r"(?:}\s*)?(?:if|for|while|else\s+if)\b", previous) is not None and previous.endswith(")"))
+    if text.endswith(";") and not declaration and starts_statement and text.count("(") == text.count(")") \
+            and not (first and first.group(0) in _C_CONTROL) and not text.startswith(("{", "}")):
+        start = len(code) - len(code.lstrip())
+        stop = code.rindex(";") + 1
+        sites.append(("delete", start, stop, "{}"))
+    return sites
+
+
+def c_mutants_of(path, functions=None, root=REPO):
+    """Every mutant of the C file ``path``, in source order: the operators above, on the code of each line
+    that is neither a comment nor a preprocessor line; the key is ``file::function::operator::line->mutated
+    line#k`` (the line's code, whitespace-collapsed, without comments: no line numbers)."""
+    rel = str(Path(path))
+    source_bytes = (root / rel).read_bytes()
+    source = source_bytes.decode()
+    starts = _offsets(source_bytes)
+    mutants, seen = [], {}
+    previous = ""
+    for number, (line, code, text, skipped, function) in enumerate(_c_lines(source), 1):
+        if skipped:
+            continue
+        if functions is None or any(fnmatch.fnmatchcase(function, p) for p in functions):
+            for operator, start, stop, replacement in _c_sites(line, code, previous):
+                mutated = line[:start] + replacement + line[stop:]
+                line_start = starts[number - 1]
+                mutant = Mutant(rel, function, operator, number, line_start, line_start + len(line.encode()),
+                                line, mutated)
+                after = text[:start] + replacement + text[stop:]
+                base = f"{rel}::{function}::{operator}::{' '.join(text.split())}->{' '.join(after.split())}"
+                seen[base] = seen.get(base, 0) + 1
+                mutant.key = f"{base}#{seen[base]}"
+                mutants.append(mutant)
+        previous = code.replace("\x01", " ")
+    return mutants
+
+
+def c_function_names(path, root=REPO):
+    """The function names :func:`c_mutants_of` gives the lines of the C file ``path`` (``<file>`` outside)."""
+    return {function for *_, function in _c_lines((root / path).read_text())}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -463,19 +665,38 @@ def _prepare_fmus(tree, cache):
     return 0
 
 
+#: a child's exit codes beside pytest's: a mutant neither killed nor survived
+EXIT = {"invalid": 99, "stillborn": 98, "identical": 97}
+STATUS_OF_EXIT = {code: status for status, code in EXIT.items()}
+#: the statuses that count neither as killed nor as survived (not in the score)
+NOT_SCORED = ("invalid", "stillborn", "identical")
+
+
 def _run_tests(tree, tests, basetemp, mutated, cache):
     """Child: run ``tests`` with pytest on ``tree`` (where ``mutated``, if any, is the mutated file)."""
     _child_environment(tree)
     os.environ["MUTATION_FMU_CACHE"] = str(cache) if cache else ""
     os.environ["MUTATION_FILE"] = mutated or ""
     import mutation_support
+    c_mutant = bool(mutated) and mutated.endswith(C_SUFFIXES)
+    if c_mutant:
+        found = mutation_support.c_precheck(tree, mutated, (REPO / mutated).read_bytes())
+        if found is not None:
+            return EXIT[found]
     mutation_support.install(tree, cache, mutated)
+    if c_mutant:
+        mutation_support.watch_c(tree, mutated)
     import pytest
     code = pytest.main(list(tests) + ["-x", "-q", "-p", "no:cacheprovider", f"--basetemp={basetemp}",
                                       "-W", "ignore::pytest.PytestUnraisableExceptionWarning"])
+    if c_mutant and mutation_support.STILLBORN:
+        print("MUTATION STILLBORN:", "; ".join(mutation_support.STILLBORN))
+        return EXIT["stillborn"]
+    if c_mutant and code == 0 and not mutation_support.REACHED:
+        mutation_support.INVALID.append(f"no library the tests built was compiled from the mutated {mutated}")
     if mutation_support.INVALID:
         print("MUTATION INVALID:", "; ".join(mutation_support.INVALID))
-        return 99
+        return EXIT["invalid"]
     return int(code)
 
 
@@ -583,8 +804,8 @@ def run_group(group, files=None, jobs=1, limit=None, keys=None, resume=True):
             status = "timeout"
         elif code == 0:
             status = "survived"
-        elif code == 99:
-            status = "invalid"
+        elif code in STATUS_OF_EXIT:
+            status = STATUS_OF_EXIT[code]
         elif code in (1, 2):
             status = "killed"
         else:
@@ -596,7 +817,8 @@ def run_group(group, files=None, jobs=1, limit=None, keys=None, resume=True):
         out.write(json.dumps(record) + "\n")
         out.flush()
         count += 1
-        mark = {"killed": ".", "survived": "S", "timeout": "T", "invalid": "I"}.get(status, "E")
+        mark = {"killed": ".", "survived": "S", "timeout": "T", "invalid": "I", "stillborn": "B",
+                "identical": "="}.get(status, "E")
         print(f"[{count}/{len(pending)}] {mark} {elapsed:5.1f}s {mutant.describe()}", flush=True)
         free.append(slot)
 
@@ -653,7 +875,7 @@ def report(groups, markdown=False):
     config = load_config()
     equivalent = equivalent_keys()
     rows = []
-    totals = [0, 0, 0, 0, 0]
+    totals = [0] * 7
     lines = []
     for group in groups:
         keys = {m.key for path, selection, _ in group_targets(config, group) for m in target_mutants(path, selection)}
@@ -664,10 +886,13 @@ def report(groups, markdown=False):
         survived = [k for k, s in statuses.items() if s == "survived"]
         eq = [k for k in survived if k in equivalent]
         open_ = [k for k in survived if k not in equivalent]
+        stillborn = sum(1 for s in statuses.values() if s == "stillborn")
+        identical = sum(1 for s in statuses.values() if s == "identical")
         not_run = total - len(statuses)
-        other = [k for k, s in statuses.items() if s not in ("killed", "timeout", "survived")]
-        rows.append((group, total, killed, len(eq), len(open_), not_run + len(other)))
-        for i, v in enumerate((total, killed, len(eq), len(open_), not_run + len(other))):
+        other = [k for k, s in statuses.items() if s not in ("killed", "timeout", "survived", "stillborn", "identical")]
+        row = (total, killed, len(eq), identical, len(open_), stillborn, not_run + len(other))
+        rows.append((group, *row))
+        for i, v in enumerate(row):
             totals[i] += v
         for k in sorted(open_, key=lambda k: (results[k]["path"], results[k]["line"], k)):
             r = results[k]
@@ -676,15 +901,16 @@ def report(groups, markdown=False):
         for k in other:
             lines.append(f"{statuses[k].upper()} {k}")
     stale = [k for k in equivalent if not any(k in latest_results(g) for g in config["groups"])]
-    header = "| group | mutants | killed | equivalent | surviving | not run | killed / total | killed / non-equivalent |"
+    header = ("| group | mutants | killed | equivalent | same object code | surviving | stillborn | not run"
+              " | killed / total | killed / non-equivalent |")
     print(header)
-    print("|" + "---|" * 8)
-    for group, total, killed, eq, open_, not_run in rows + [("**all**", *totals)]:
-        run = total - not_run
+    print("|" + "---|" * 10)
+    for group, total, killed, eq, identical, open_, stillborn, not_run in rows + [("**all**", *totals)]:
+        run = total - not_run - stillborn - identical     # stillborn and identical mutants are not scored
         score = f"{100 * killed / run:.1f} %" if run else "-"
         score_ne = f"{100 * killed / (run - eq):.1f} %" if run - eq else "-"
-        print(f"| {group} | {total} | {killed} | {eq} | {open_} | {not_run} | {killed}/{run} = {score}"
-              f" | {killed}/{run - eq} = {score_ne} |")
+        print(f"| {group} | {total} | {killed} | {eq} | {identical} | {open_} | {stillborn} | {not_run}"
+              f" | {killed}/{run} = {score} | {killed}/{run - eq} = {score_ne} |")
     if not markdown:
         print()
         print("\n".join(lines))

@@ -88,3 +88,98 @@ def install(tree, cache, mutated):
     build.build_fmu = build_fmu
     build.build_all = build_all
     robots.build_fmu = build_fmu
+
+
+# ---- C mutants (fmu_build/native/c) ------------------------------------------------------------------------
+
+STILLBORN = []   # the native build's compiler refused the mutated C
+REACHED = []     # the libraries compiled from the mutated C
+
+
+def _includes(path, folder, seen=None):
+    """The files of ``folder`` that the C file ``path`` includes with ``#include "..."``, transitively."""
+    import re
+    seen = set() if seen is None else seen
+    for name in re.findall(r'^\s*#\s*include\s+"([^"]+)"', Path(path).read_text(), re.MULTILINE):
+        if name not in seen and (Path(folder) / name).is_file():
+            seen.add(name)
+            _includes(Path(folder) / name, folder, seen)
+    return seen
+
+
+def c_precheck(tree, mutated, original):
+    """Before the tests, compile the mutated C file as the native build does (its flags, ``-Werror``) in
+    every translation unit of ``fmu_build/native/c`` that holds it: ``"stillborn"`` if the compiler refuses
+    it; ``"identical"`` if every such object file is byte for byte the original's and no generated
+    ``model.c`` includes the file (nothing any test can run differs: e.g. a line in an ``#ifdef _WIN32``
+    block, a dead store); else None.  ``original``: the unmutated bytes."""
+    import re
+    import subprocess
+    import tempfile
+    import fmu_build.native.build as native_build
+    from fmu_build.native.compiler import C_DIR, CFLAGS, compiler
+
+    tree, c_dir = Path(tree), Path(C_DIR)
+    name = Path(mutated).name
+    if (tree / mutated).resolve().parent != c_dir.resolve():
+        return None
+    units = sorted(p.name for p in c_dir.glob("*.c") if p.name == name or name in _includes(p, c_dir))
+    generator = "".join(p.read_text() for p in (tree / "fmu_build" / "native").glob("*.py"))
+    in_generated = name.endswith(".h") and name in re.findall(r'#include \\?"([\w.]+)\\?"', generator)
+    identical = bool(units) and not in_generated
+    with tempfile.TemporaryDirectory(prefix="cmutant") as scratch:
+        for version in ("mutant", "original"):
+            folder = Path(scratch) / version
+            shutil.copytree(c_dir, folder)
+            if version == "original":
+                (folder / name).write_bytes(original)
+            for unit in units:
+                command = [compiler(), *CFLAGS, "-c", "-I.", f"-I{native_build._fmi_headers()}", "-o",
+                           f"{unit}.o", unit]
+                result = subprocess.run(command, cwd=folder, capture_output=True, text=True)
+                if result.returncode != 0:
+                    if version == "original":
+                        raise RuntimeError(f"the original {unit} does not compile: {result.stderr[:2000]}")
+                    print(f"MUTATION STILLBORN: {unit}: {result.stderr[:2000]}")
+                    return "stillborn"
+        for unit in units:
+            same = (Path(scratch) / "mutant" / f"{unit}.o").read_bytes() == \
+                (Path(scratch) / "original" / f"{unit}.o").read_bytes()
+            identical = identical and same
+    if identical:
+        print(f"MUTATION IDENTICAL: {', '.join(units)} compile to the original's object code")
+        return "identical"
+    return None
+
+
+def watch_c(tree, mutated):
+    """Wrap the native build's one compiler call: record each library compiled from the mutated C file (a
+    source, or a header in an include folder or a source's folder with the mutated text) in :data:`REACHED`,
+    and a compile error of one in :data:`STILLBORN`."""
+    import fmu_build.native.compiler as compiler
+    from fmu_build.errors import BuildError
+
+    path = (Path(tree) / mutated).resolve()
+    name, text = path.name, path.read_bytes()
+    original = compiler.compile_shared
+
+    def holds(sources, include_dirs):
+        if name.endswith(".c"):
+            return any(Path(s).name == name and Path(s).read_bytes() == text for s in sources)
+        folders = [Path(d) for d in include_dirs] + [Path(s).parent for s in sources]
+        return any((d / name).is_file() and (d / name).read_bytes() == text for d in folders)
+
+    def compile_shared(sources, output, include_dirs=(), extra=(), cc=None):
+        sources, include_dirs = list(sources), list(include_dirs)
+        mutant = holds(sources, include_dirs)
+        try:
+            result = original(sources, output, include_dirs, extra, cc)
+        except BuildError as exc:
+            if mutant:
+                STILLBORN.append(f"{output}: {str(exc)[:500]}")
+            raise
+        if mutant:
+            REACHED.append(str(output))
+        return result
+
+    compiler.compile_shared = compile_shared

@@ -440,7 +440,7 @@ def test_mutation_page_lists_every_group_and_its_files():
     assert set(rows) == set(config["groups"])
     for group, spec in config["groups"].items():
         files = {target["path"] for target in spec["targets"]}
-        assert set(re.findall(r"`([\w/]+\.py)`", rows[group])) == files, group
+        assert set(re.findall(r"`([\w/]+\.(?:py|c|h))`", rows[group])) == files, group
 
 
 def test_the_python_versions_stated_are_the_projects():

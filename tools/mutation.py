@@ -22,6 +22,10 @@ they do, with the usual operators, on a scratch copy of the tree:
   ``return`` (return x -> return None), ``delete`` (a call statement, a raise, an augmented
   assignment, an assignment to an attribute or item, or a re-assignment -> pass),
   ``swap`` (two adjacent positional arguments of a call swapped, neither a literal), ``break``/``continue`` swapped;
+* C files (``.c``, ``.h``: the native FMUs' runtime and plumbing, ``fmu_build/native/c``) get C mutants
+  by text, one line each (:func:`c_mutants_of`); each is compiled first as the native build does:
+  ``stillborn`` if the compiler refuses it, ``identical`` if its object code is the original's (neither
+  is scored), and ``invalid`` if the tests pass without any library compiled from it;
 * each mutant is written into a scratch copy of the tree, checked to parse, and tested by
   the tests its file's group names (``tools/mutation.toml``) with ``pytest -x`` in a process
   forked from a server that has imported the third-party libraries once (never the

@@ -365,7 +365,8 @@ C_OPERATOR_NAME = {"<=": "relational", ">=": "relational", "==": "relational", "
                    "+": "arithmetic", "-": "arithmetic", "*": "arithmetic", "/": "arithmetic"}
 _C_BINARY_RE = re.compile(r"(?<=\s)(" + "|".join(re.escape(k) for k in sorted(C_BINARY, key=len, reverse=True))
                           + r")(?=\s)")
-_C_NUMBER_RE = re.compile(r"(?<![\w.])(0[xX][0-9a-fA-F]+|\d+\.\d*(?:[eE][-+]?\d+)?|\d+[eE][-+]?\d+|\d+)([uUlL]*)(?![\w.])")
+_C_NUMBER_RE = re.compile(r"(?<![\w.])(0[xX][0-9a-fA-F]+|\d+\.\d*(?:[eE][-+]?\d+)?|\d+[eE][-+]?\d+|\d+)([uUlL]*)"
+                          r"(?![\w.])")
 _C_TYPES = {"int", "char", "double", "float", "long", "short", "unsigned", "signed", "void", "size_t", "const",
             "static", "struct", "enum", "union", "typedef", "extern", "inline", "FILE", "uint8_t", "uint16_t",
             "uint32_t", "uint64_t", "int32_t", "int64_t", "intptr_t", "uintptr_t", "ptrdiff_t", "va_list", "register",
@@ -812,16 +813,19 @@ def run_group(group, files=None, jobs=1, limit=None, keys=None, resume=True):
             status = STATUS_OF_EXIT[code]
         elif code in (1, 2):
             status = "killed"
+        elif code < 0 and mutant.path.endswith(C_SUFFIXES):
+            status = "crashed"   # a C mutant's library crashed the tests' process (e.g. SIGSEGV): killed
         else:
             status = f"error{code}"
         record = {"key": mutant.key, "status": status, "path": mutant.path, "line": mutant.line,
                   "function": mutant.function, "operator": mutant.operator, "original": mutant.original,
-                  "mutant": mutant.text, "killed_by": _first_failure(log) if status == "killed" else "",
+                  "mutant": mutant.text, "killed_by": _first_failure(log) if status == "killed"
+                  else f"signal {-code}" if status == "crashed" else "",
                   "seconds": round(elapsed, 2)}
         out.write(json.dumps(record) + "\n")
         out.flush()
         count += 1
-        mark = {"killed": ".", "survived": "S", "timeout": "T", "invalid": "I", "stillborn": "B",
+        mark = {"killed": ".", "crashed": "C", "survived": "S", "timeout": "T", "invalid": "I", "stillborn": "B",
                 "identical": "="}.get(status, "E")
         print(f"[{count}/{len(pending)}] {mark} {elapsed:5.1f}s {mutant.describe()}", flush=True)
         free.append(slot)
@@ -886,14 +890,15 @@ def report(groups, markdown=False):
         results = latest_results(group)
         total = len(keys)
         statuses = {k: results[k]["status"] for k in keys if k in results}
-        killed = sum(1 for s in statuses.values() if s in ("killed", "timeout"))
+        killed = sum(1 for s in statuses.values() if s in ("killed", "timeout", "crashed"))
         survived = [k for k, s in statuses.items() if s == "survived"]
         eq = [k for k in survived if k in equivalent]
         open_ = [k for k in survived if k not in equivalent]
         stillborn = sum(1 for s in statuses.values() if s == "stillborn")
         identical = sum(1 for s in statuses.values() if s == "identical")
         not_run = total - len(statuses)
-        other = [k for k, s in statuses.items() if s not in ("killed", "timeout", "survived", "stillborn", "identical")]
+        other = [k for k, s in statuses.items()
+                 if s not in ("killed", "timeout", "crashed", "survived", "stillborn", "identical")]
         row = (total, killed, len(eq), identical, len(open_), stillborn, not_run + len(other))
         rows.append((group, *row))
         for i, v in enumerate(row):

@@ -293,7 +293,7 @@ static size_t scan_string(Json *j, size_t pos, char *out, size_t *n_out) {
         if (ch == 'u') {
             unsigned long code, low;
             if (!hex4(j, pos + 1, &code)) {
-                json_error(j, "Invalid \\uXXXX escape", pos - 1);
+                json_error(j, "Invalid \\uXXXX escape", pos);   /* json's position: the u's */
                 return pos;
             }
             pos += 5;

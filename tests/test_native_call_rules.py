@@ -1,0 +1,82 @@
+"""The FMI plumbing of a native FMU (native_plumbing.h) against its Python twin, the independent reference:
+each call in a state that does not allow it, and several parameter errors at once, give the same statuses and
+messages (gaps the mutation run of the C plumbing showed: a call allowed in one state was only tried in
+another allowed one, and the first of several parameter problems was never an error)."""
+import pytest
+
+from ansftsmc.build import build_fmu
+from fmi_helpers import Instance
+
+pytestmark = pytest.mark.slow   # a native FMU built
+
+MODEL = "ANSFTSMC"
+
+
+@pytest.fixture(scope="module")
+def twins(tmp_path_factory, lean_build):
+    directory = tmp_path_factory.mktemp("native_rules")
+    native = build_fmu(MODEL, directory, force=True, log=lambda *_: None, native=True)
+    return lean_build(MODEL) / f"{MODEL}.fmu", native
+
+
+def messages_of(path, calls):
+    instance = Instance(path, setup=False)
+    try:
+        statuses = [call(instance) for call in calls]
+        return statuses, [(level, text.split("\n")[0]) for level, text in instance.messages]
+    finally:
+        instance.free()
+
+
+def setup(i):
+    return i.status("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
+
+
+def enter(i):
+    return i.status("fmi2EnterInitializationMode")
+
+
+def exit_(i):
+    return i.status("fmi2ExitInitializationMode")
+
+
+def step(i):
+    return i.do_step(0.0, 1e-3)
+
+
+def terminate(i):
+    return i.status("fmi2Terminate")
+
+
+def reset(i):
+    return i.status("fmi2Reset")
+
+
+CALLS = {"setup": setup, "enter": enter, "exit": exit_, "step": step, "terminate": terminate}
+#: the calls that bring a fresh instance into each state
+STATES = {"instantiated": [], "initialization": [setup, enter], "step": [setup, enter, exit_],
+          "terminated": [setup, enter, exit_, terminate]}
+
+
+@pytest.mark.parametrize("state", list(STATES))
+@pytest.mark.parametrize("call", list(CALLS))
+def test_each_call_in_each_state_is_answered_as_by_the_python_fmu(twins, state, call):
+    # every call in every state, then a reset and the way to step mode again: the refusals name the state
+    # and the states the call is allowed in, or the call goes on, alike
+    calls = [*STATES[state], CALLS[call], reset, setup, enter, exit_, step]
+    python, native = (messages_of(path, calls) for path in twins)
+    assert native == python
+
+
+@pytest.mark.parametrize("reals, integers", [
+    ({"gamma": 1.5, "b_hat_start[2]": -1.0}, {}),                   # two errors, the first an error
+    ({"gamma": 1.5, "k1": 7.0, "b_hat_start[2]": -1.0}, {}),        # an error, a warning, an error
+    ({"gamma": 1.5}, {"switching": 3}),                             # a range and an enumeration
+    ({"b_hat_start[2]": -1.0, "k1": 7.0}, {"switching": 0}),
+])
+def test_several_parameter_problems_are_reported_as_by_the_python_fmu(twins, reals, integers):
+    calls = [setup, enter, lambda i: i.set_real(reals), lambda i: i.set_integer(integers) if integers else 0,
+             exit_, step, reset, setup, enter, exit_]
+    python, native = (messages_of(path, calls) for path in twins)
+    assert native == python
+    assert sum(level == "Error" for level, _ in python[1]) >= 2, python[1]

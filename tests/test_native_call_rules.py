@@ -80,3 +80,54 @@ def test_several_parameter_problems_are_reported_as_by_the_python_fmu(twins, rea
     python, native = (messages_of(path, calls) for path in twins)
     assert native == python
     assert sum(level == "Error" for level, _ in python[1]) >= 2, python[1]
+
+
+def values_of(path, integers, booleans):
+    """Every variable read by its type's get call after initialisation with ``integers`` and ``booleans`` set,
+    then a read that fails (an unknown value reference after a known one): statuses and the arrays as written."""
+    import ctypes
+    instance = Instance(path, setup=False)
+    try:
+        out = [setup(instance), enter(instance), instance.set_integer(integers), instance.set_boolean(booleans),
+               exit_(instance), step(instance)]
+        variables = instance.component.description.modelVariables
+        for call, types, ctype in (("fmi2GetReal", ("Real",), ctypes.c_double),
+                                   ("fmi2GetInteger", ("Integer", "Enumeration"), ctypes.c_int),
+                                   ("fmi2GetBoolean", ("Boolean",), ctypes.c_int)):
+            refs = [v.valueReference for v in variables if v.type in types]
+            for vr in (refs, refs[:1] + [99999]):
+                values = (ctype * len(vr))()
+                out.append((call, instance.status(call, (ctypes.c_uint32 * len(vr))(*vr), len(vr), values),
+                            [repr(x) for x in values]))
+        return out, [(level, text.split("\n")[0]) for level, text in instance.messages]
+    finally:
+        instance.free()
+
+
+@pytest.mark.parametrize("integers, booleans", [({"switching": 2}, {"limit_torque": True}),
+                                                ({"switching": 1}, {"limit_torque": False})])
+def test_every_value_read_by_its_type_is_the_python_fmus_also_when_the_read_fails(twins, integers, booleans):
+    # Booleans and integers are read by fmi2GetBoolean and fmi2GetInteger (not only the reals), and a read
+    # that fails writes what the Python FMU writes (NaN, 0, false)
+    python, native = (values_of(path, integers, booleans) for path in twins)
+    assert native == python
+    true = any(call == "fmi2GetBoolean" and "1" in values for call, _, values in python[0][6:])
+    assert true == any(booleans.values()), "the Boolean set is read back"
+
+
+def test_null_arrays_are_refused_not_read(twins):
+    # a NULL value reference or value array with nvr > 0 (even 1) is the caller's error: refused with a
+    # message, the instance in the error state; never dereferenced
+    import ctypes
+    for call in ("fmi2SetReal", "fmi2GetReal", "fmi2SetInteger", "fmi2GetBoolean"):
+        for nvr in (1, 2):
+            instance = Instance(twins[1])
+            try:
+                function = getattr(instance.fmu.dll, call)
+                function.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p]
+                values = (ctypes.c_double * 2)()
+                assert function(ctypes.c_void_p(instance.fmu.component), None, nvr, values) == 3, (call, nvr)
+                assert any("NULL" in text for level, text in instance.messages if level == "Error"), (call, nvr)
+                assert instance.do_step(0.0, 1e-3) == 3     # the error state
+            finally:
+                instance.free()

@@ -131,3 +131,19 @@ def test_null_arrays_are_refused_not_read(twins):
                 assert instance.do_step(0.0, 1e-3) == 3     # the error state
             finally:
                 instance.free()
+
+
+def test_a_freed_fmu_state_is_set_to_null(twins):
+    # FMI 2.0 (2.1.8): fmi2FreeFMUstate "returns a null pointer in argument FMUstate", and a null pointer
+    # to it is ignored (a surviving plumbing mutant left the state set). The Python FMU (pythonfmu) leaves
+    # it set, so the standard is the reference here, not the twin.
+    import ctypes
+    instance = Instance(twins[1])
+    try:
+        state = instance.get_state()
+        assert state.value is not None
+        assert instance.status("fmi2FreeFMUstate", ctypes.byref(state)) == 0
+        assert state.value is None
+        assert instance.status("fmi2FreeFMUstate", None) == 0
+    finally:
+        instance.free()

@@ -142,7 +142,7 @@ def checks_in_loops_and_branches(x, y, z):
     """A check inside a repeat() body (its raise leaves the loop, naming the step), one inside a choose()
     branch (only where the branch is taken), the first of several checks that fails (traceable.first) and
     a select."""
-    n = max(1, math.ceil(abs(z) * 3.0 - 1e-9))
+    n = max(1, math.ceil(min(abs(z), 3.0) * 3.0 - 1e-9))     # at most 9 steps (ceil of nan raises)
 
     def body(i, a):
         a = a * 1.5 + y
@@ -231,7 +231,7 @@ def untraceable_range(x):
 
 
 def untraceable_branch_in_a_loop(x):
-    return repeat(2, lambda i, a: (a + 1.0 if a > 0.0 else a - 1.0,), (x,))[0]
+    return repeat(max(1, math.ceil(abs(x))), lambda i, a: (a + 1.0 if a > 0.0 else a - 1.0,), (x,))[0]
 
 
 @pytest.mark.parametrize("function, what", [(untraceable_format, "the format '.3g'"),

@@ -406,6 +406,8 @@ class FmuSlave(Fmi2Slave):
             elif variable.valid is not None and value not in variable.valid:
                 problems.append((True, f"parameter {variable.name} = {value!r} is out of range;"
                                        f" it must lie in {variable.valid}"))
+            elif variable.base_type == "Real" and not math.isfinite(value):   # no range declared: any number
+                problems.append((True, f"parameter {variable.name} = {value!r} is not a finite number"))
             elif variable.recommended is not None and value not in variable.recommended:
                 problems.append((False, f"parameter {variable.name} = {value!r} is outside the"
                                         f" recommended range {variable.recommended}; running anyway"))

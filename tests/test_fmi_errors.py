@@ -4,7 +4,9 @@ import math
 import os
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
+from xml.etree import ElementTree
 
 import pytest
 from fmpy import read_model_description
@@ -42,6 +44,23 @@ def test_bad_parameter_fails_initialisation_with_error(fmu_dir, fmu, name, value
     fresh = Instance(fmu_dir / f"{fmu}.fmu")
     assert fresh.initialize() == OK and fresh.do_step(0.0, 1e-3) == OK
     fresh.free()
+
+
+def test_a_real_parameter_without_a_range_must_still_be_a_finite_number(fmu_dir):
+    checked = []
+    for fmu in ("TwoLinkArm", "PaperTrajectory", "ANSFTSMC", "NSTSMC", "NSFTSMC", "CTC"):
+        # the Real parameters that declare no valid range (no min, max nor Range annotation): any finite number
+        root = ElementTree.fromstring(zipfile.ZipFile(fmu_dir / f"{fmu}.fmu").read("modelDescription.xml"))
+        free = [v.get("name") for v in root.iter("ScalarVariable") if v.get("causality") == "parameter"
+                and v.find("Real") is not None and v.find(".//Range[@valid]") is None]
+        for k, name in enumerate(free):
+            value = (math.nan, math.inf, -math.inf)[k % 3]
+            instance = Instance(fmu_dir / f"{fmu}.fmu")
+            assert instance.initialize({name: value}) == ERROR, name
+            assert instance.errors() == [f"parameter {name} = {value!r} is not a finite number"]
+            instance.free()
+            checked.append(name)
+    assert "q_start[1]" in checked and "dq_start[2]" in checked, checked
 
 
 def test_all_bad_parameters_are_reported_at_once(fmu_dir):

@@ -194,6 +194,8 @@ ERROR_SEQUENCES = {
     "TwoLinkArm": [
         [lambda i: i.initialize({"max_internal_step": 1e-9}), lambda i: i.do_step(0.0, 1.0)],
         [lambda i: i.initialize({"max_internal_step": 0.0})],
+        # a parameter without a declared range that is not a number
+        [lambda i: i.initialize({"q_start[1]": float("inf"), "dq_start[2]": float("nan")})],
     ],
 }
 

@@ -89,12 +89,14 @@ def test_parameters_the_model_refuses_are_reported_as_by_the_python_twin(ur5, mo
         python, native = (messages_of(path, calls) for path in paths)
         assert python == native, parameters
         assert python[0][2] != OK and python[1], parameters     # refused, with a message
-    if model == "CTC":
-        refused = messages_of(paths[1], [lambda i: i.status("fmi2EnterInitializationMode"),
-                                         lambda i: i.set_real({"gravity[2]": math.inf}),
-                                         lambda i: i.status("fmi2ExitInitializationMode")])
-        assert refused[1] == ["fmi2ExitInitializationMode failed:"
-                              " ValueError('gravity[1]: expected a finite number, got inf')"]
+    if model == "CTC":   # the plumbing's check (gravity declares no range) and the model's own raise
+        for parameters, message in (({"gravity[2]": math.inf}, "parameter gravity[2] = inf is not a finite number"),
+                                    ({"mass[3]": 1e308, "mass_scale": 1e10}, "fmi2ExitInitializationMode failed:"
+                                     " ValueError(\"mass of body 'forearm_link': expected a finite number, got inf\")")):
+            refused = messages_of(paths[1], [lambda i: i.status("fmi2EnterInitializationMode"),
+                                             lambda i, p=parameters: i.set_real(p),
+                                             lambda i: i.status("fmi2ExitInitializationMode")])
+            assert refused[1] == [message], parameters
 
 
 def test_a_diverging_arm_fails_at_the_same_step_with_the_same_message(ur5):

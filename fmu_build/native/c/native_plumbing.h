@@ -273,6 +273,11 @@ static int parameter_problems(Instance *c) {
             value_text(&t, v, c);
             rt_text_str(&t, " is out of range; it must lie in "); rt_text_str(&t, v->valid_text);
             native_problem(&c->m, 1, t.text);
+        } else if (v->type == 'R' && !isfinite(x)) {    /* no range declared: any number */
+            rt_text_str(&t, "parameter "); rt_text_str(&t, v->name); rt_text_str(&t, " = ");
+            value_text(&t, v, c);
+            rt_text_str(&t, " is not a finite number");
+            native_problem(&c->m, 1, t.text);
         } else if (v->has_recommended && !in_interval(x, v->rec_low_set, v->rec_low, v->rec_low_open,
                                                       v->rec_high_set, v->rec_high, v->rec_high_open)) {
             rt_text_str(&t, "parameter "); rt_text_str(&t, v->name); rt_text_str(&t, " = ");

@@ -5,7 +5,6 @@ simulate_fmu, a sanitizer build through a C host, and a rebuild from the FMU's o
 import ctypes
 import importlib.util
 import math
-import random
 import re
 import shutil
 import subprocess
@@ -26,8 +25,9 @@ from ansftsmc.build import build_fmu, model_class
 from ansftsmc.paper import paper_system
 from cosim import simulate
 from cosim.system import split_name
-from fmi_helpers import ERROR, OK, WARNING, Instance
+from fmi_helpers import ERROR, OK, Instance
 from fmu_build.native.description3 import value_references
+from test_native_fmu import drive as drive_fmi2, hexes
 
 MODELS = {name: model_class(name) for name in ("PaperTrajectory", "TwoLinkArm", "ANSFTSMC", "CTC")}
 STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal"}
@@ -180,34 +180,20 @@ def as_fmi2(text):
     return re.sub("|".join(FMI2_NAMES), lambda m: FMI2_NAMES[m.group(0)], text)
 
 
-def hexes(values):
-    return [float(x).hex() for x in values]
+def first_lines_in_fmi2_words(fmu):
+    return [as_fmi2(m.split("\n")[0]) for m in fmu.errors()]
 
 
-def drive(path, outputs, inputs, parameters, steps, seed, h=1e-3, integers=None, booleans=None):
-    """Every output after initialisation and after every step, with random inputs and step sizes."""
-    rng = random.Random(seed)
-    fmu = instance(path)
-    record = []
-    try:
-        assert fmu.initialize(parameters, integers, booleans) in (OK, WARNING)
-        record.append(fmu.get_real(outputs))
-        t = 0.0
-        for _ in range(steps):
-            if inputs:
-                assert fmu.set_real({name: rng.uniform(-lo, lo) for name, lo in inputs.items()}) == OK
-            step = h if rng.random() < 0.8 else h * rng.choice([0.5, 2.5, 0.1234])
-            status = fmu.do_step(t, step)
-            record.append((status, fmu.get_real(outputs)[1]))
-            if status != OK:
-                record.append([as_fmi2(m.split("\n")[0]) for m in fmu.errors()])
-                break
-            if isinstance(fmu, Instance3):
-                assert fmu.last_successful_time == t + step
-            t += h
-    finally:
-        fmu.free()
-    return [r if isinstance(r, list) and r and isinstance(r[0], str) else (r[0], hexes(r[1])) for r in record]
+def last_successful_time_is_the_steps_end(fmu, t, h):
+    if isinstance(fmu, Instance3):
+        assert fmu.last_successful_time == t + h
+
+
+def drive(path, *args, **kwargs):
+    """test_native_fmu's drive on an FMU of either version: the messages' first lines in FMI 2.0's words, and
+    fmi3DoStep's last successful time checked."""
+    return drive_fmi2(path, *args, open_fmu=instance, errors_of=first_lines_in_fmi2_words,
+                      after_step=last_successful_time_is_the_steps_end, **kwargs)
 
 
 def test_an_fmi3_fmu_carries_the_fmi2_twins_model_c_and_its_build_description(fmi3_dir, native_dir):

@@ -1,6 +1,5 @@
 """Native C FMUs (fmu_build/native) against their Python twins, the independent reference: the same outputs
 bit for bit (float.hex) step by step and in the closed paper loop, the same errors and messages."""
-import math
 import random
 import subprocess
 import zipfile
@@ -63,28 +62,31 @@ def hexes(values):
     return [float(x).hex() for x in values]
 
 
-def drive(path, outputs, inputs, parameters, steps, seed, h=1e-3, integers=None, booleans=None):
-    """Every output after initialisation and after every step, with random inputs before each step."""
+def drive(path, outputs, inputs, parameters, steps, seed, h=1e-3, integers=None, booleans=None, *, open_fmu=Instance,
+          errors_of=lambda fmu: fmu.errors(), after_step=lambda fmu, t, h: None):
+    """Every output after initialisation and after every step, with random inputs and step sizes; on a failing
+    step its ``errors_of`` the FMU.  ``after_step(fmu, t, h)`` checks a step that succeeded."""
     rng = random.Random(seed)
-    instance = Instance(path)
+    fmu = open_fmu(path)
     record = []
     try:
-        assert instance.initialize(parameters, integers, booleans) in (OK, WARNING)
-        record.append(instance.get_real(outputs))
+        assert fmu.initialize(parameters, integers, booleans) in (OK, WARNING)
+        record.append(fmu.get_real(outputs))
         t = 0.0
         for _ in range(steps):
             if inputs:
-                assert instance.set_real({name: rng.uniform(-lo, lo) for name, lo in inputs.items()}) == OK
-            status = instance.do_step(t, h if rng.random() < 0.8 else h * rng.choice([0.5, 2.5, 0.1234]))
-            record.append((status, instance.get_real(outputs)[1]))
+                assert fmu.set_real({name: rng.uniform(-lo, lo) for name, lo in inputs.items()}) == OK
+            step = h if rng.random() < 0.8 else h * rng.choice([0.5, 2.5, 0.1234])
+            status = fmu.do_step(t, step)
+            record.append((status, fmu.get_real(outputs)[1]))
             if status != OK:
-                record.append(instance.errors())
+                record.append(errors_of(fmu))
                 break
+            after_step(fmu, t, step)
             t += h
     finally:
-        instance.free()
-    return [r if isinstance(r, list) and r and isinstance(r[0], str) else
-            (r[0], hexes(r[1])) for r in record]
+        fmu.free()
+    return [r if isinstance(r, list) and r and isinstance(r[0], str) else (r[0], hexes(r[1])) for r in record]
 
 
 CASES = [

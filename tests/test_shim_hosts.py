@@ -9,12 +9,10 @@ import shutil
 import subprocess
 import sys
 import sysconfig
-import threading
 import urllib.parse
 from pathlib import Path
 
 import fmpy
-import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 

@@ -26,7 +26,7 @@ def build_fmu(source, build_dir, *, version, backend="python", force=False, log=
         from fmu_build.native.build import build_native_fmu
         from fmu_build.sources import model_class
         return build_native_fmu(model_class(source), build_dir, version=version, name=source.identifier,
-                                force=force, log=log, **options)
+                                force=force, log=log, source=source, **options)
     raise BuildError(f"backend {backend!r} is unknown; the backends are {', '.join(BACKENDS)}")
 
 

@@ -102,6 +102,52 @@ def test_the_native_backend_builds_the_same_model_to_the_same_numbers(built, tmp
     assert logged == []                                        # up to date: not built again
 
 
+
+def test_a_native_fmu_built_from_the_same_inputs_is_up_to_date_without_tracing(tmp_path, monkeypatch):
+    from fmu_build.native import build as native_build
+
+    shutil.copytree(MODELS / "toolchain_demo", tmp_path / "toolchain_demo")
+    source, out, law = ramp((tmp_path, ROOT)), tmp_path / "out", tmp_path / "toolchain_demo" / "law.py"
+    fmu = fmu_build.build_fmu(source, out, version="1", backend="native", log=lambda *_: None)
+    traced, trace = [], native_build.generate_model_c
+    monkeypatch.setattr(native_build, "generate_model_c", lambda *a: traced.append(a) or trace(*a))
+
+    def build(version="1", **options):
+        logged = []
+        assert fmu_build.build_fmu(source, out, version=version, backend="native", log=logged.append,
+                                   **options) == fmu
+        return logged, len(traced)
+
+    assert build() == ([], 0)                                  # the same inputs: neither traced nor built
+    (tmp_path / "toolchain_demo" / "unused.py").write_text("VALUE = 2.0\n")
+    assert build() == ([], 0)                                  # not a module the model imports
+    before = fmu.read_bytes()
+    law.write_text(law.read_text().replace("y + rate * h", "y + h * rate"))
+    # this process still runs the law it imported: traced, to the same C, and not recorded as the edited law's
+    assert build() == ([], 1) and build() == ([], 2)
+
+    def new_process():   # what a new process would have: no module of the demo imported, no file read
+        for module in [m for m in sys.modules if m.split(".")[0] == "toolchain_demo"]:
+            monkeypatch.delitem(sys.modules, module)
+        monkeypatch.setattr(native_build, "_FIRST_READ", {})
+
+    new_process()
+    assert build() == ([f"built {fmu}"], 3) and fmu.read_bytes() != before    # another law: another C
+    new_process()
+    law.write_text(law.read_text() + "# a comment\n")
+    assert build() == ([], 4)                                  # traced (the inputs changed) to the same C: kept
+    assert build() == ([], 4)                                  # and recorded: not traced again
+    assert build("2") == ([f"built {fmu}"], 5)                 # another version
+    assert build("2", fmi_version=3) == ([f"built {fmu}"], 6)  # another FMI version in its place
+    assert build("2") == ([f"built {fmu}"], 7)
+    current = fmu.read_bytes()
+    fmu.write_bytes(before)                                    # another FMU of that name, the record left
+    assert build("2") == ([f"built {fmu}"], 8) and fmu.read_bytes() == current
+    names = {str(p.relative_to(ROOT)) for p in native_build.GENERATOR_FILES}
+    assert {"fmu_build/native/trace.py", "fmu_build/native/emit.py", "fmu_build/native/compiler.py",
+            "fmu_build/native/c/native_rt.c", "fmu_build/native/c/native_plumbing.h",
+            "fmu_build/native/c/native_fmi3.c", "fmu_build/sources.py"} <= names
+
 # ---- the parts of the toolchain on their own --------------------------------------------------------
 
 def test_an_archive_is_sorted_deflated_with_one_valid_time_and_unix_modes(tmp_path):

@@ -442,14 +442,16 @@ def _built(path):
 
 
 def build_native_fmu(model_class, out_dir, *, version, extra_cflags=(), name=None, force=True, log=print,
-                     fmi_version=2, platforms=None):
+                     fmi_version=2, platforms=None, source=None):
     """Build ``<out_dir>/<modelName>.fmu`` in C from the FmuSlave class ``model_class``; return its path.
 
     ``version``: the version the FMU states; ``extra_cflags``: more compiler flags (a sanitizer build
     for the tests); ``force``: build even if the FMU there has the guid of these sources and its
     binaries; ``fmi_version``: 2 (FMI 2.0) or 3 (FMI 3.0) co-simulation, from the same model.c;
     ``platforms``: the binaries it carries (:mod:`fmu_build.native.platforms` names; default this
-    machine's).  Raises :class:`fmu_build.BuildError`.
+    machine's); ``source``: the :class:`fmu_build.ModelSource` of ``model_class``: with it, an FMU this
+    function built from the same inputs (:func:`inputs_digest`) is up to date without tracing the model
+    again.  Raises :class:`fmu_build.BuildError`.
     """
     from fmu_common.model_description import model_guid
 
@@ -459,8 +461,16 @@ def build_native_fmu(model_class, out_dir, *, version, extra_cflags=(), name=Non
     targets = native_platforms.resolve(platforms, fmi_version)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    inputs = None
+    if source is not None:   # tracing a robot's controller takes a minute: first, is it built from these inputs?
+        name = name or source.identifier
+        inputs = inputs_digest(source, name, version, fmi_version, [t.name for t in targets], extra_cflags)
+        destination = out_dir / f"{name}.fmu"
+        if not force and _up_to_date(destination, fmi_version, _built_from(destination, inputs),
+                                     [t.binary(name, fmi_version) for t in targets]):
+            return destination
     # the guid depends on the sources, which contain it: digest the sources with a placeholder guid
-    source, instance = generate_model_c(model_class, "GUID")
+    model_c, instance = generate_model_c(model_class, "GUID")
     name = name or instance.modelName
     # the guid (in model.c) digests the files of both interfaces: the FMI 2 and FMI 3 FMUs of a build
     # share one model.c, and a change to either plumbing is a new guid
@@ -469,18 +479,18 @@ def build_native_fmu(model_class, out_dir, *, version, extra_cflags=(), name=Non
     digest = hashlib.sha256(f"{version}|{' '.join(extra_cflags)}".encode())
     for key in sorted(every):
         digest.update(key.encode() + b"\0" + every[key])
-    digest.update(source.encode())
+    digest.update(model_c.encode())
     digest = digest.hexdigest()[:16]
     guid = model_guid(name, f"native-{digest}")
     destination = out_dir / f"{name}.fmu"
     binaries = {target: target.binary(name, fmi_version) for target in targets}
-    if not force and _built(destination) == (f"{fmi_version}.0", guid) \
-            and native_platforms.has_entries(destination, binaries.values()):
+    if not force and _up_to_date(destination, fmi_version, guid, binaries.values()):
+        _record_inputs(destination, inputs, guid)
         return destination
-    source = source.replace('"GUID"', c_string(guid), 1)
+    model_c = model_c.replace('"GUID"', c_string(guid), 1)
     c_files = ["model.c", plumbing, "native_rt.c"]
     carried = [*c_files[1:], *HEADERS, *(fmi_headers if carries_headers else ())]
-    sources = {"model.c": source.encode(), **{n: every[n] for n in carried}}
+    sources = {"model.c": model_c.encode(), **{n: every[n] for n in carried}}
     if fmi_version == 2:
         entries = {"modelDescription.xml": model_description(instance, digest, c_files, version)}
     else:
@@ -504,5 +514,62 @@ def build_native_fmu(model_class, out_dir, *, version, extra_cflags=(), name=Non
             path.unlink()
         workdir.rmdir()
     archive.write_fmu(destination, entries)
+    _record_inputs(destination, inputs, guid)
     log(f"built {destination}")
     return destination
+
+
+#: what the generated C follows besides the model's own modules: this generator, its C, the FMU toolchain
+GENERATOR_FILES = sorted(p for folder in (Path(__file__).parent, Path(__file__).parent.parent)
+                         for p in folder.glob("**/*" if folder.name == "native" else "*.py")
+                         if p.is_file() and p.suffix in (".py", ".c", ".h"))
+
+
+#: each input file's bytes when this process first read it: a module imported then and edited since is still the
+#: old code in this process, so its trace is not recorded as the edited file's
+_FIRST_READ = {}
+
+
+def inputs_digest(source, name, version, fmi_version, platforms, extra_cflags):
+    """16 hex digits of what the native FMU ``name`` of ``source`` (a :class:`fmu_build.ModelSource`) is
+    generated from: the model's run-time closure, the generator (``GENERATOR_FILES``), the FMI headers, the
+    options and the Python that traces it (3.12's ``sum()`` is not 3.11's); None if one of those files
+    changed since this process first read it."""
+    from fmu_build import sources
+
+    header = "|".join(map(str, (name, version, fmi_version, ",".join(platforms), " ".join(extra_cflags),
+                                "%d.%d" % sys.version_info[:2])))
+    root = Path(__file__).parent.parent.parent
+    files = [*sources.module_closure(source.module, source.roots, source.packages),
+             *((root, p) for p in GENERATOR_FILES),
+             *((_fmi_headers(), _fmi_headers() / n) for i in INTERFACES.values() for n in i[1])]
+    hashed = hashlib.sha256(header.encode())
+    for folder, path in files:
+        data = Path(path).read_bytes()
+        if _FIRST_READ.setdefault(Path(path).resolve(), data) != data:
+            return None
+        hashed.update(str(Path(path).relative_to(folder)).encode() + b"\0" + data)
+    return hashed.hexdigest()[:16]
+
+
+def _up_to_date(fmu, fmi_version, guid, binaries):
+    """Whether the FMU at ``fmu`` is of ``fmi_version`` with ``guid`` (None: no) and has every entry of ``binaries``."""
+    return guid is not None and _built(fmu) == (f"{fmi_version}.0", guid) and native_platforms.has_entries(fmu, binaries)
+
+
+def _inputs_file(fmu):
+    return fmu.with_name(f".{fmu.name}.inputs")   # beside the FMU, hidden: a cache, not a part of it
+
+
+def _built_from(fmu, inputs):
+    """The guid the FMU ``fmu`` had when it was recorded as built from ``inputs``, or None."""
+    try:
+        recorded, guid = _inputs_file(fmu).read_text().split()
+    except (OSError, ValueError):
+        return None
+    return guid if recorded == inputs else None
+
+
+def _record_inputs(fmu, inputs, guid):
+    if inputs is not None:
+        _inputs_file(fmu).write_text(f"{inputs} {guid}\n")

@@ -139,7 +139,7 @@ def main():
         def phase(name, function):
             phases[name] = best(function, repeats)
             return function()
-        phase("build check (up to date: traces the models, digests the C)", lambda: cli._build_for(args, lambda *_: None))
+        phase("build check (up to date: the digest of their inputs)", lambda: cli._build_for(args, lambda *_: None))
         scenario = phase("scenario (read, model descriptions)", lambda: cli._scenario(args, {}))
         phases["load the FMUs (instantiate)"] = best(lambda: Simulation(scenario.system).close(), repeats)
         with Simulation(scenario.system) as simulation:
@@ -248,7 +248,7 @@ def main():
         add(f"| {form} | {seconds:.1f} |")
     add("")
     add(f"{tune_runs} runs each; the same history.csv both ways: {'yes' if same_tune else 'NO'}."
-        " The UR5 cannot be built natively yet, so its tune is not here.")
+        " The UR5's: bench/RESULTS_native_robots.md.")
     text = "\n".join(lines) + "\n"
     Path(options.out).write_text(text)
     print(text)

@@ -143,6 +143,10 @@ def test_a_native_fmu_built_from_the_same_inputs_is_up_to_date_without_tracing(t
     current = fmu.read_bytes()
     fmu.write_bytes(before)                                    # another FMU of that name, the record left
     assert build("2") == ([f"built {fmu}"], 8) and fmu.read_bytes() == current
+    record = out / f".{fmu.name}.inputs"
+    record.unlink()
+    record.mkdir()                                             # nothing can be recorded: still built, traced
+    assert build("2") == ([], 9) and build("2") == ([], 10)   # up to date by its guid at each check
     names = {str(p.relative_to(ROOT)) for p in native_build.GENERATOR_FILES}
     assert {"fmu_build/native/trace.py", "fmu_build/native/emit.py", "fmu_build/native/compiler.py",
             "fmu_build/native/c/native_rt.c", "fmu_build/native/c/native_plumbing.h",

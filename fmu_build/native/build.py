@@ -572,4 +572,7 @@ def _built_from(fmu, inputs):
 
 def _record_inputs(fmu, inputs, guid):
     if inputs is not None:
-        _inputs_file(fmu).write_text(f"{inputs} {guid}\n")
+        try:
+            _inputs_file(fmu).write_text(f"{inputs} {guid}\n")
+        except OSError:   # a folder the FMU can be read from but nothing written to: traced at every check
+            pass

@@ -3,18 +3,22 @@ bit for bit (float.hex) step by step and in the closed paper loop, the same erro
 import random
 import subprocess
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from ansftsmc.build import build_fmu
+import fmu_build
+from ansftsmc.build import build_fmu, model_class
 from ansftsmc.paper import paper_system
+from boundaries import ROOT
 from cosim import simulate
 from fmi_helpers import ERROR, OK, WARNING, Instance
-from ansftsmc.build import model_class
-from fmu_build.native.build import needed_libraries
+from fmu_build import BuildError, ModelSource
+from fmu_build.native.build import build_native_fmu, needed_libraries
+from fmu_build.sources import model_class as model_class_of
 
 MODELS = ("PaperTrajectory", "TwoLinkArm", "ANSFTSMC", "CTC", "NSTSMC", "NSFTSMC")
 
@@ -378,3 +382,47 @@ def test_a_model_that_fails_on_every_traced_run_is_not_built(tmp_path):
     python = build_fmu("Strict", tmp_path / "python", module="strict_model", class_name="Strict", roots=roots,
                        force=True, log=lambda *_: None, self_contained=False)
     assert python.exists()     # the Python FMU of the same model is fine
+
+
+#: the tests' own models (tests/models/toolchain_demo), built by the toolchain itself
+DEMO = (Path(__file__).resolve().parent / "models", ROOT)
+
+
+def demo_source(module, class_name):
+    return ModelSource(class_name, f"toolchain_demo.{module}", class_name, DEMO, ("fmu_common", "toolchain_demo"))
+
+
+def test_a_scalar_state_steps_and_replays_as_in_the_python_twin(tmp_path):
+    # the paper's and the robots' states are lists: a float state is laid out and restored on its own
+    source = demo_source("accumulator", "Accumulator")
+    paths = [fmu_build.build_fmu(source, tmp_path / backend, version="1", backend=backend, log=lambda *_: None,
+                                 **({"self_contained": False} if backend == "python" else {}))
+             for backend in ("python", "native")]
+    runs = [drive(path, ["y"], {"u": 3.0}, {"gain": 0.7}, 200, seed=2) for path in paths]
+    assert runs[0] == runs[1] and len({run[1][0] for run in runs[0][1:]}) > 150   # the integral moves
+    replays = []
+    for path in paths:
+        fmu = Instance(path)
+        assert fmu.initialize({"gain": 0.7}) == OK and fmu.set_real({"u": 1.5}) == OK
+        for k in range(20):
+            assert fmu.do_step(k * 1e-3, 1e-3) == OK
+        state, values = fmu.get_state(), []
+        for _ in range(2):   # the same ten steps from the state taken after twenty
+            for k in range(20, 30):
+                assert fmu.do_step(k * 1e-3, 1e-3) == OK
+                values.append(hexes(fmu.get_real(["y"])[1]))
+            assert fmu.status("fmi2SetFMUstate", state) == OK
+        fmu.free()
+        assert values[:10] == values[10:] and values[0] != values[9]
+        replays.append(values)
+    assert replays[0] == replays[1]
+
+
+def test_a_log_with_a_category_is_a_build_error_naming_the_model(tmp_path):
+    class LogsWithCategory(model_class_of(demo_source("fmu", "Ramp"))):
+        def step(self, t, h):
+            self.log("stepped", category="logAll")
+            super().step(t, h)
+
+    with pytest.raises(BuildError, match=r"^LogsWithCategory: log\(\) with a category cannot be built natively yet$"):
+        build_native_fmu(LogsWithCategory, tmp_path, version="1", log=lambda *_: None)

@@ -244,6 +244,11 @@ def test_what_cannot_be_traced_is_a_build_error_naming_the_line(function, what, 
     assert f"test_native_fmu_trace.py:{line}: {what}" in str(error.value)
 
 
+
+def test_a_traced_function_that_returns_other_than_numbers_is_a_build_error():
+    with pytest.raises(BuildError, match="a traced function that does not return numbers is outside the subset"):
+        trace_function(lambda x: (x, "a text"), 1)
+
 def symmetric_matrices(seed, count):
     """Symmetric matrices of 1..7 rows: random, nearly diagonal, repeated eigenvalues, zeros, wide magnitudes."""
     import numpy as np

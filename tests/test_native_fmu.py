@@ -392,18 +392,19 @@ def demo_source(module, class_name):
     return ModelSource(class_name, f"toolchain_demo.{module}", class_name, DEMO, ("fmu_common", "toolchain_demo"))
 
 
-def test_a_scalar_state_steps_and_replays_as_in_the_python_twin(tmp_path):
-    # the paper's and the robots' states are lists: a float state is laid out and restored on its own
+def test_a_scalar_state_and_a_loop_in_read_parameters_step_and_replay_as_in_the_python_twin(tmp_path):
+    # the paper's and the robots' states are lists, and none loops in read_parameters(): a float state is laid
+    # out and restored on its own, and the values kept after a loop are found past it
     source = demo_source("accumulator", "Accumulator")
     paths = [fmu_build.build_fmu(source, tmp_path / backend, version="1", backend=backend, log=lambda *_: None,
                                  **({"self_contained": False} if backend == "python" else {}))
              for backend in ("python", "native")]
-    runs = [drive(path, ["y"], {"u": 3.0}, {"gain": 0.7}, 200, seed=2) for path in paths]
+    runs = [drive(path, ["y"], {"u": 3.0}, {"gain": 2.5}, 200, seed=2) for path in paths]
     assert runs[0] == runs[1] and len({run[1][0] for run in runs[0][1:]}) > 150   # the integral moves
     replays = []
     for path in paths:
         fmu = Instance(path)
-        assert fmu.initialize({"gain": 0.7}) == OK and fmu.set_real({"u": 1.5}) == OK
+        assert fmu.initialize({"gain": 2.5}) == OK and fmu.set_real({"u": 1.5}) == OK
         for k in range(20):
             assert fmu.do_step(k * 1e-3, 1e-3) == OK
         state, values = fmu.get_state(), []

@@ -1,16 +1,18 @@
 """The tracer and its C (fmu_build/native): traced functions compiled and run through ctypes give the bits
 Python gives (struct.pack, not a tolerance) on random and special inputs, and the same exceptions."""
+import builtins
 import ctypes
 import math
 import random
 import struct
+import sys
 
 import pytest
 
 from fmu_build.native.compiler import C_DIR, compile_shared
 from fmu_build.native.kernel import c_function, trace_function
 from fmu_build.native.trace import EXCEPTIONS, BuildError
-from fmu_common.traceable import choose, first, repeat, select
+from fmu_common.traceable import choose, first, primitive, repeat, select
 from fmu_controller.ansftsmc import law
 from fmu_controller.sliding_mode import sig
 from fmu_plant.two_link_arm.dynamics import NOMINAL_ARM, TRUE_ARM, ArmConstants, mass_matrix_and_bias
@@ -132,6 +134,16 @@ def caught_overflow(x, y, z):
     return p, q, r
 
 
+def caught_inside_a_branch(x, y, z):
+    """A try of the model's own inside an if: found at any depth of the function's body."""
+    if z > 0.0:
+        try:
+            return abs(x) ** y, 1.0
+        except OverflowError:
+            return -1.0, 0.0
+    return x, y
+
+
 def checked_root(y):
     if y > 9.0:
         raise ValueError(f"{y!r} is too large")
@@ -157,12 +169,40 @@ def checks_in_loops_and_branches(x, y, z):
     return a, b, select(x > y, x, y)
 
 
+
+def infinities_and_classes(x, y, z):
+    """math.inf as a constant; isfinite, isinf and isnan as conditions and as a select's; a Boolean and a
+    .6g in a message."""
+    a = x * math.inf if math.isfinite(x) else y - math.inf
+    b = select(math.isinf(y), -math.inf, y)
+    c = 1.0 if math.isnan(z) else z
+    d = math.copysign(2.0, x)            # a number's magnitude, a traced sign
+    if z > 2.5:
+        raise ValueError(f"z = {z:.6g} is above its bound; infinite: {math.isinf(z)}")
+    return a, b, c, d
+
+
+def a_loop_read_only_where_it_fails(x, y, z):
+    """A repeat() whose results are unused: only its failing step's message reads its values."""
+    n = max(1, math.ceil(min(abs(z), 3.0) * 3.0 - 1e-9))
+
+    def body(i, a):
+        a = a * 1.5 + y
+        if abs(a) > 50.0:
+            raise ValueError(f"left its range at step {i}: {a!r}")
+        return (a,)
+    repeat(n, body, (x,))
+    return (x + y,)
+
 @pytest.mark.parametrize("function", [arithmetic, powers_and_math, selects_and_forks, caught_overflow,
-                                      checks_in_loops_and_branches])
+                                      checks_in_loops_and_branches,
+                                      infinities_and_classes, a_loop_read_only_where_it_fails,
+                                      caught_inside_a_branch])
 def test_traced_functions_give_pythons_bits_and_exceptions_in_c(function, tmp_path):
     compared, raised = check(function, 3, tmp_path)
     assert compared == 4000
-    if function in (powers_and_math, selects_and_forks, checks_in_loops_and_branches):
+    if function in (powers_and_math, selects_and_forks, checks_in_loops_and_branches, infinities_and_classes,
+                    a_loop_read_only_where_it_fails):
         assert 0 < raised < compared      # the exceptions are compared too, not only the values
 
 
@@ -223,6 +263,14 @@ def untraceable_format(x):
     return float(f"{x:.3g}" == "1")
 
 
+def untraceable_float(x):
+    return float(x) + 1.0
+
+
+def untraceable_atan(x):
+    return math.atan(x)
+
+
 def untraceable_range(x):
     total = 0.0
     for i in range(math.ceil(x)):
@@ -235,6 +283,8 @@ def untraceable_branch_in_a_loop(x):
 
 
 @pytest.mark.parametrize("function, what", [(untraceable_format, "the format '.3g'"),
+                                            (untraceable_float, "float() of a traced value"),
+                                            (untraceable_atan, "math.atan"),
                                             (untraceable_range, "a traced value as an integer"),
                                             (untraceable_branch_in_a_loop, "a data-dependent branch inside a repeat() body")])
 def test_what_cannot_be_traced_is_a_build_error_naming_the_line(function, what, tmp_path):
@@ -244,6 +294,81 @@ def test_what_cannot_be_traced_is_a_build_error_naming_the_line(function, what, 
     assert f"test_native_fmu_trace.py:{line}: {what}" in str(error.value)
 
 
+
+def test_a_function_doing_other_operations_on_a_rerun_is_refused(tmp_path):
+    runs = []
+
+    def nondeterministic(x, y):   # the tracer runs it once per path: here each run computes something else
+        runs.append(None)
+        a = x + y if len(runs) % 2 else x * y
+        return (a,) if y > 0.0 else (a + 1.0,)
+
+    with pytest.raises(RuntimeError, match="did not do the same operations on two runs with the same decisions"):
+        c_function("f", trace_function(nondeterministic, 2))
+    assert len(runs) == 2
+
+def test_a_primitive_given_other_than_numbers_is_a_build_error():
+    @primitive(lambda values, label: 1)
+    def labelled_sum(values, label):
+        return (values[0] + values[1],)
+
+    with pytest.raises(BuildError, match=r"an argument str of the primitive labelled_sum\(\) is outside the subset"):
+        trace_function(lambda x: labelled_sum([x, x], "a label"), 1)
+
+def test_an_exception_of_the_models_code_on_no_raise_line_is_a_build_error():
+    def past_the_end(x):
+        values = [x]
+        return values[1]   # an IndexError, not a raise the native FMU could report as the Python one does
+
+    with pytest.raises(BuildError, match=r"test_native_fmu_trace.py:\d+: the traced code raised IndexError\("):
+        trace_function(past_the_end, 1)
+
+def test_a_sum_of_traced_values_is_refused_on_python_3_12(monkeypatch):
+    # 3.12's sum() of floats is compensated (not a left fold): the C would not be its bits
+    monkeypatch.setattr(sys, "version_info", (3, 12, 0, "final", 0))
+    with pytest.raises(BuildError, match=r"sum\(\) of floats on Python >= 3.12 \(compensated there; write a left fold\)"):
+        trace_function(lambda x: sum([x, 1.0, x]), 1)
+
+
+#: the builtins the tracer replaces while it runs, as this module found them (before any test traced)
+UNTRACED_BUILTINS = {name: getattr(builtins, name) for name in ("min", "max", "all", "any", "sum")}
+
+
+def test_tracing_leaves_the_builtins_and_math_as_they_were():
+    trace_function(lambda x: min(x, 1.0) + max(x, 0.0) + sum([x, x]) + math.exp(x), 1)
+    assert {name: getattr(builtins, name) for name in UNTRACED_BUILTINS} == UNTRACED_BUILTINS
+    assert law.math is math
+
+def eighty_checks(x):
+    for k in range(80):   # 80 paths ending in an error and one going on: the errors count apart
+        if x > k:
+            raise ValueError(f"x = {x!r} is above {k}")
+    return (x,)
+
+
+def seven_branches(x):
+    y = x
+    for k in range(7):    # 2**7 paths that go on
+        y = y + 1.0 if x > k else y - 1.0
+    return (y,)
+
+
+def test_paths_are_limited_to_64_going_on_and_16_times_that_ending_in_an_error(tmp_path):
+    compared, raised = check(eighty_checks, 1, tmp_path, count=400)
+    assert compared == 400 and 0 < raised < compared
+    with pytest.raises(BuildError, match=r"^more than 64 paths \(or 1024 ending with an error\) through the traced"
+                                         r" code; its data-dependent branches are at test_native_fmu_trace.py:\d+"):
+        trace_function(seven_branches, 1)
+
+def never_a_number():
+    raise ValueError("never a number")
+
+
+def test_a_branch_that_raises_whatever_the_values_is_a_build_error():
+    # Python raises only where the branch runs; the C computes both sides of a select
+    with pytest.raises(BuildError, match=r"ValueError\('never a number'\) raised in .* whatever the values"
+                                         r" \(raise it after an if\)"):
+        trace_function(lambda x: choose(x > 0.0, never_a_number, lambda: x), 1)
 
 def test_a_traced_function_that_returns_other_than_numbers_is_a_build_error():
     with pytest.raises(BuildError, match="a traced function that does not return numbers is outside the subset"):

@@ -5,6 +5,9 @@ exceptions).  On a traced value (``fmu_build.native``, which runs the models on 
 their C) the value's own ``traced_choose`` / ``traced_repeat`` records a select or a loop instead.
 """
 
+#: while the native build traces a model on symbols: its hook for a :func:`subroutine`'s call (set and
+#: cleared by fmu_build.native.trace.patched)
+subroutine_tracer = None
 
 
 def traced(x):
@@ -73,6 +76,18 @@ def primitive(outputs):
         call.__name__, call.__doc__, call.__wrapped__ = function.__name__, function.__doc__, function
         return call
     return decorate
+
+
+def subroutine(function):
+    """Decorate a function that the native build writes once as a C function, called where it is called
+    (the robot's dynamics at every RK4 stage, a law in the init and the step), instead of copying its
+    operations into each caller.  On numbers it is the function itself."""
+    def call(*args, **kwargs):
+        if subroutine_tracer is None:
+            return function(*args, **kwargs)
+        return subroutine_tracer(function, args, kwargs)
+    call.__name__, call.__doc__, call.__wrapped__ = function.__name__, function.__doc__, function
+    return call
 
 
 def _first_traced(items):

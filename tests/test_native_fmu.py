@@ -1,6 +1,7 @@
 """Native C FMUs (fmu_build/native) against their Python twins, the independent reference: the same outputs
 bit for bit (float.hex) step by step and in the closed paper loop, the same errors and messages."""
 import random
+import re
 import subprocess
 import zipfile
 from pathlib import Path
@@ -417,6 +418,30 @@ def test_a_scalar_state_and_a_loop_in_read_parameters_step_and_replay_as_in_the_
         assert values[:10] == values[10:] and values[0] != values[9]
         replays.append(values)
     assert replays[0] == replays[1]
+
+
+def test_subroutines_are_one_c_function_each_and_step_and_fail_as_in_the_python_twin(tmp_path):
+    # the oscillator's acceleration, called at four RK4 stages and in the init, with a check inside it and the
+    # spring's force (a subroutine inside it), and a limiter whose fork goes on both ways (written in place)
+    source = demo_source("oscillator", "Oscillator")
+    paths = [fmu_build.build_fmu(source, tmp_path / backend, version="1", backend=backend, log=lambda *_: None,
+                                 **({"self_contained": False} if backend == "python" else {}))
+             for backend in ("python", "native")]
+    outputs = ["x", "v", "a"]
+    steady = [drive(path, outputs, {"u": 2000.0}, {"k": 3.0, "limit": 0.2}, 300, seed=4) for path in paths]
+    assert steady[0] == steady[1] and len(steady[0]) == 301
+    assert len({run[1][0] for run in steady[0][1:]}) > 100 and {run[1][0] for run in steady[0][1:]} >= {
+        (0.2).hex(), (-0.2).hex()}      # the limiter took both of its sides
+    diverging = [drive(path, outputs, {"u": 1e300}, {"c": -50.0}, 300, seed=4) for path in paths]
+    assert diverging[0] == diverging[1] and diverging[0][-2][0] == ERROR
+    assert diverging[0][-1][0].startswith("at t = ") and "is not finite" in diverging[0][-1][0]
+    model_c = zipfile.ZipFile(paths[1]).read("sources/model.c").decode()
+    functions = re.findall(r"/\* (\w+) \(toolchain_demo/oscillator\.py:\d+\) \*/\n#define (\w+)_OUTPUTS", model_c)
+    names = dict(functions)
+    assert sorted(name for name, _ in functions) == ["acceleration", "spring_force"]      # not the limiter
+    calls = {name: len(re.findall(rf"= {function.lower()}\(c, &err", model_c)) for name, function in names.items()}
+    assert calls == {"acceleration": 5, "spring_force": 1}, calls
+    assert model_c.count((0.1).hex()) == 1     # the spring's operations written once, not at each call
 
 
 def test_a_log_with_a_category_is_a_build_error_naming_the_model(tmp_path):

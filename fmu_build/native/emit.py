@@ -6,7 +6,8 @@ double and set ``err`` to the exception's code (first one wins) where their guar
 """
 import math
 
-from fmu_build.native.trace import BuildError, Loop, LoopEnd, LoopStart, Sym, placeholder_index, placeholder_precision
+from fmu_build.native.trace import (BuildError, CallEnd, CallStart, Loop, LoopEnd, LoopStart, Sym, placeholder_index,
+                                    placeholder_precision)
 
 _INFIX = {"+": "+", "-": "-", "*": "*"}
 _COMPARE = {"<": "<", "<=": "<=", ">": ">", ">=": ">=", "==": "==", "!=": "!="}
@@ -80,6 +81,8 @@ class Used:
         for node in statements:
             if isinstance(node, Loop):
                 yield node
+            elif isinstance(node, (CallStart, CallEnd)):
+                continue
             elif node.guard is not None:
                 yield from (a for a in node.args if isinstance(a, Sym))
                 yield from (c for c, _ in node.guard)
@@ -121,7 +124,7 @@ class Emitter:
                     self.line(f"v{phi.index} = next{k};", depth)
                 depth -= 1
                 self.line("}", depth)
-            else:
+            elif not isinstance(node, (CallStart, CallEnd)):   # a call written in place
                 self.node(node, depth)
         return depth
 
@@ -221,6 +224,8 @@ def message_nodes(text, trace):
 def _signature(node):
     if isinstance(node, (LoopStart, LoopEnd)):
         return (type(node).__name__, node.loop.index.index)
+    if isinstance(node, (CallStart, CallEnd)):
+        return (type(node).__name__, node.count)
     return (node.index, node.op, node.kind, tuple(a.index if isinstance(a, Sym) else repr(a) for a in node.args
                                                 if not isinstance(a, Loop)), node.guard is not None)
 
@@ -265,14 +270,13 @@ def _runs_to_end_of(path, loop, start):
     return any(position >= start for position in path._loop_ends.get(loop, ()))
 
 
-def parameter_nodes(trace, roots):
-    """The nodes computed before ``trace.boundary`` (by read_parameters) that the rest of the path reads:
-    what the native FMU keeps between calls (the Python FMU's attributes)."""
-    position, count, decided = trace.boundary
+def reads(trace, position, decided, roots):
+    """{index: node} of the nodes that ``trace`` reads from stream position ``position`` and decision
+    ``decided`` on (its statements, loops, forks and ending)."""
     found = {}
 
     def read(x):
-        if isinstance(x, Sym) and x.index <= count:
+        if isinstance(x, Sym):
             found[x.index] = x
     for statement in trace.stream[position:]:
         if isinstance(statement, LoopStart):
@@ -282,6 +286,8 @@ def parameter_nodes(trace, roots):
         elif isinstance(statement, LoopEnd):
             for x in statement.loop.results:
                 read(x)
+        elif isinstance(statement, (CallStart, CallEnd)):
+            continue
         else:
             if statement.op not in ("input", "loopout"):
                 for a in statement.args:
@@ -297,13 +303,24 @@ def parameter_nodes(trace, roots):
     return found
 
 
-def emit_paths(paths, inputs, ending, roots, depth=1, start=(0, 0)):
+def parameter_nodes(trace, roots):
+    """The nodes computed before ``trace.boundary`` (by read_parameters) that the rest of the path reads:
+    what the native FMU keeps between calls (the Python FMU's attributes)."""
+    position, count, decided = trace.boundary
+    return {i: x for i, x in reads(trace, position, decided, roots).items() if i <= count}
+
+
+def emit_paths(paths, inputs, ending, roots, depth=1, start=(0, 0), outliner=None):
     """C statements for the traced ``paths`` of one function (:func:`fmu_build.native.trace.explore`):
     the shared prefix once, each fork an ``if`` whose side with fewer paths is inside it and the
     other follows (every path ends with a return); ``ending(emitter, trace, depth)`` writes a path's
     end, ``roots(trace)`` lists the values that end reads; ``start``: (decision, stream position) the
     paths are emitted from (the same for all; what comes before is the caller's).  A fork inside a loop's body is a check:
-    the side that leaves the call goes inside the ``if``, the one that runs the body on after it."""
+    the side that leaves the call goes inside the ``if``, the one that runs the body on after it.
+    ``outliner``: a :class:`fmu_build.native.outline.Outliner`, which writes the subroutines' calls as
+    calls of their functions (None: in place)."""
+    if outliner is not None:
+        outliner.plan(paths, start[1], _open_loop, _runs_to_end_of, roots)
     used = Used()
     for trace in paths:
         used.statements(trace.root, trace)
@@ -313,7 +330,53 @@ def emit_paths(paths, inputs, ending, roots, depth=1, start=(0, 0)):
                 used.need(c, trace)
         for x in roots(trace):
             used.need(x, trace)
+    if outliner is not None:    # what each called function reads is computed before the call
+        for site in outliner.sites.values():
+            for x in site.slots if site is not None else ():
+                used.need(x, site.trace)
     emitter = Emitter(inputs, used)
+
+    def call(group, k, site, depth):
+        """The outlined call ``site`` of ``group`` at decision ``k``: the call, each check's leaving paths,
+        then the paths that go on."""
+        s, e, form = site.s, site.e, site.form
+        name = s    # the call's position: one name per call in a C scope
+        emitter.trace = site.trace
+        for x in site.trace.stream[s + 1:e]:    # the inputs first read in the call
+            if isinstance(x, Sym) and x.op == "input":
+                emitter.node(x, depth)
+        if site.slots:
+            emitter.line(f"const double a{name}[{len(site.slots)}] = {{{', '.join(value(x) for x in site.slots)}}};", depth)
+        emitter.line(f"double o{name}[{form.name.upper()}_OUTPUTS];", depth)
+        emitter.line(f"const int r{name} = {form.name}(c, &err, {f'a{name}' if site.slots else 'NULL'}, o{name});", depth)
+        if not site.exits:
+            emitter.line(f"(void)r{name};", depth)
+        members, blocks, lines = {id(p) for p in group}, {}, emitter.lines
+        for number, (j, _) in enumerate(site.exits, start=1):
+            leaving = [p for p in site.leaving[j] if id(p) in members]
+            if not leaving:
+                continue
+            emitter.lines = []
+            for index, slot in site.kept[j]:
+                emitter.line(f"const double v{index} = o{name}[{slot}];", depth + 1)
+                emitter.line(f"(void)v{index};", depth + 1)
+            tree(leaving, j + 1, leaving[0].decisions[j][0], depth + 1)
+            blocks.setdefault(tuple(emitter.lines), []).append((number, leaving[0].decisions[j][2]))
+        emitter.lines = lines
+        for block, checks in blocks.items():   # the checks whose leaving paths are written alike, once
+            sites = ", ".join(dict.fromkeys(where for _, where in checks))
+            emitter.line(f"if ({' || '.join(f'r{name} == {number}' for number, _ in checks)}) {{  /* {sites} */", depth)
+            emitter.lines.extend(block)
+            emitter.line("}", depth)
+        going_on = [p for p in site.going_on if id(p) in members]
+        emitter.trace = going_on[0]
+        for index, slot in site.kept[None]:
+            emitter.line(f"const double v{index} = o{name}[{slot}];", depth)
+            emitter.line(f"(void)v{index};", depth)
+        after = k
+        while after < len(going_on[0].decisions) and going_on[0].decisions[after][0] <= e:
+            after += 1
+        tree(going_on, after, e, depth)
 
     def tree(group, k, start, depth):
         first = group[0]
@@ -329,6 +392,11 @@ def emit_paths(paths, inputs, ending, roots, depth=1, start=(0, 0)):
             if isinstance(statement, LoopStart) and \
                     not any(_runs_to_end_of(p, statement.loop.index.index, start) for p in group):
                 raise BuildError(f"a repeat() body that raises whatever the values (at {first.decisions[k][2]})")
+        found = outliner.next_site(first, start, end) if outliner is not None else None
+        if found is not None:
+            depth = emitter.statements(first.stream[start:found[0]], depth)
+            call(group, k, found[1], depth)
+            return
         depth = emitter.statements(segment, depth)
         if k == len(first.decisions):
             if len(group) != 1:

@@ -23,6 +23,8 @@ Supported subset (anything else is a :class:`BuildError` naming the model's file
     a fork on whether the operation raised, the except's path raising it in Python;
   * a ``raise`` of the model's own (after a fork, e.g. ``if not math.isfinite(x): raise ValueError(...)``):
     that path ends with the exception, reported as FmuSlave reports it (``"<call> failed: <repr>"``);
+  * ``fmu_common.traceable.subroutine`` functions: traced in place between markers, written as one C
+    function that every call doing the same operations calls (:mod:`fmu_build.native.outline`);
   * ``fmu_common.traceable.primitive`` functions (what has a data-dependent loop, e.g. the Jacobi
     eigenvalue sweeps): one call of the C runtime's ``rt_<name>`` (``c/native_rt.c``), written once
     to do the Python's operations in its order.
@@ -203,6 +205,22 @@ class LoopEnd:
         self.loop = loop
 
 
+class CallStart:
+    """Where a path's stream enters a call of a ``fmu_common.traceable.subroutine`` (``name``, at ``site``),
+    ``count`` nodes into its trace, inside ``level`` other calls; ``has_loop``: a repeat() ran inside it
+    (the call is then written in place)."""
+
+    def __init__(self, name, site, count, level):
+        self.name, self.site, self.count, self.level, self.has_loop = name, site, count, level, False
+
+
+class CallEnd:
+    """Where the call ``start`` returned, ``count`` nodes into its trace (none where it raised)."""
+
+    def __init__(self, start, count):
+        self.start, self.count = start, count
+
+
 class Sym:
     """A traced value: node ``index`` of its trace, ``op`` applied to ``args``."""
 
@@ -369,6 +387,7 @@ class Trace:
         self.ending = None        # ("ok", outputs) or ("fail", message, outputs)
         self.stream = None        # root with each loop's body in its place (:meth:`finish`)
         self.boundary = None      # where the model's read_parameters() returned (:meth:`mark`)
+        self.calls = []           # the subroutine calls being traced, outermost first
 
     def add(self, node):
         self.count += 1
@@ -518,7 +537,26 @@ class Trace:
         k = bisect.bisect_left(self.decision_counts, index)
         return (self.prefix_ids[k], index)
 
+    def subroutine(self, function, args, kwargs):
+        """A call of a ``fmu_common.traceable.subroutine``: traced in place between a :class:`CallStart`
+        and a :class:`CallEnd` (none where it raised), which the C writes as a call of one function
+        (:mod:`fmu_build.native.outline`; a call inside one that is written in place may be one)."""
+        start = CallStart(getattr(function, "__qualname__", "subroutine"), site(), self.count, len(self.calls))
+        depth = len(self.blocks)
+        self.blocks[-1].append(start)
+        self.calls.append(start)
+        try:
+            result = function(*args, **kwargs)
+        finally:
+            self.calls.pop()
+        if len(self.blocks) != depth:
+            raise BuildError("internal: a subroutine returned inside a loop")
+        self.blocks[-1].append(CallEnd(start, self.count))
+        return result
+
     def loop(self, n, body, carry):
+        for call in self.calls:
+            call.has_loop = True
         phis = tuple(Sym(self, "phi", (), "f" if _kind(x) == "f" else "i") for x in carry)
         block = []
         self.blocks.append(block)
@@ -670,14 +708,17 @@ class patched:
     """While active: the model packages' ``math`` (and the functions they imported from it) is
     :data:`SYMBOLIC_MATH`'s, and min/max/all/any/sum are the traced ones."""
 
-    def __init__(self, packages=RUNTIME_PACKAGES, modules=()):
-        self.packages, self.modules = packages, modules
+    def __init__(self, packages=RUNTIME_PACKAGES, modules=(), trace=None):
+        self.packages, self.modules, self.trace = packages, modules, trace
 
     def __enter__(self):
         self.saved = []
         for name, module in list(sys.modules.items()):
             if module is None or not (name.split(".")[0] in self.packages or module in self.modules):
                 continue
+            if self.trace is not None and "subroutine_tracer" in vars(module):   # fmu_common.traceable
+                self.saved.append((module, "subroutine_tracer", module.subroutine_tracer))
+                module.subroutine_tracer = self.trace.subroutine
             if getattr(module, "math", None) is math:
                 self.saved.append((module, "math", math))
                 module.math = SYMBOLIC_MATH
@@ -730,7 +771,7 @@ def _explore(run, limit, modules, paths, pending, fixed, interned):
     while pending:
         script = pending.pop(0)
         trace = Trace(script)
-        with patched(modules=modules):
+        with patched(modules=modules, trace=trace):
             run(trace)
         if trace.ending is None:
             raise BuildError("internal: a traced run ended without an outcome")

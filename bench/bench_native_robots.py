@@ -107,7 +107,9 @@ def main():
             f" {builds[('native', name)]:.0f} | {builds[('Python, lean', name)]:.1f} |")
     add("")
     add("A controller with an enumeration and a Boolean parameter is traced once per combination of them (six"
-        " variants of its step for ANSFTSMC, NSTSMC and NSFTSMC): its size and build time.")
+        " variants of its step for ANSFTSMC, NSTSMC and NSFTSMC), which is its build time; its law, nominal model"
+        " and linear algebra are one C function each that the variants call (fmu_build/native/README.md,"
+        " Subroutines), and so is the arm's forward dynamics at each RK4 stage. The size budget is 300 KB.")
     add("")
     add("## `ansftsmc tune ur5`, s (one run each; --workers 2)")
     add("")

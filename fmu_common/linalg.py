@@ -5,7 +5,7 @@ Errors are :class:`ValueError` naming the problem (shapes, symmetry, definitenes
 """
 import math
 
-from fmu_common.traceable import choose, first, primitive, traced
+from fmu_common.traceable import choose, first, primitive, subroutine, traced
 
 __all__ = ["left_sum", "transpose", "matvec", "matmul", "identity", "cholesky", "cholesky_solve", "solve_spd",
            "inverse_spd", "symmetric_eigenvalues", "spectral_norm"]
@@ -139,6 +139,7 @@ def solve_spd(a, b):
     return cholesky_solve(cholesky(a), b)
 
 
+@subroutine
 def inverse_spd(a):
     """``a^-1`` (exactly symmetric) of a symmetric positive definite ``a``; raises ValueError as :func:`cholesky`."""
     low = cholesky(a)
@@ -158,6 +159,7 @@ def inverse_spd(a):
     return inv
 
 
+@subroutine
 def symmetric_eigenvalues(a, max_sweeps=60):
     """The eigenvalues, in ascending order, of a real symmetric matrix, by the cyclic Jacobi method.
 

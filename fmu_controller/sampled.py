@@ -5,6 +5,7 @@ import math
 from typing import Protocol
 
 from fmu_common.slave import FmuSlave, positive
+from fmu_common.traceable import subroutine
 
 
 INPUTS = ("q_ref", "dq_ref", "ddq_ref", "q", "dq")
@@ -108,9 +109,9 @@ class SampledController(FmuSlave):
         tells whether a torque was limited at this sample."""
 
     def _evaluate(self):
-        try:
-            tau, S, extra = self.law(self.vector("q"), self.vector("dq"), self.vector("q_ref"),
-                                     self.vector("dq_ref"), self.vector("ddq_ref"))
+        try:    # the law: one C function of the native FMU, called by its init and its step
+            tau, S, extra = subroutine(self.law)(self.vector("q"), self.vector("dq"), self.vector("q_ref"),
+                                                 self.vector("dq_ref"), self.vector("ddq_ref"))
         except OverflowError:    # a power of a number too large: as a torque that is not finite
             tau = [math.inf] * self.n_joints
         if not all(x - x == 0.0 for x in tau):   # NaN or inf: the law cannot go on (the loop diverged)

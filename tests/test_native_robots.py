@@ -71,6 +71,13 @@ def test_each_native_fmu_steps_as_its_python_twin_to_the_bit(ur5, model):
     assert stepped >= len(parameter_sets) - 1
 
 
+def test_each_native_fmu_is_at_most_300_kb(ur5):
+    # the budget of a native FMU: the dynamics, the nominal model, the law and the linear algebra are one C
+    # function each (fmu_build/native/outline.py), called by every RK4 stage, variant, init and step
+    sizes = {model: (ur5["native"] / f"UR5_{model}.fmu").stat().st_size for model in MODELS}
+    assert max(sizes.values()) <= 300_000, sizes
+
+
 #: parameters the model refuses (checked by the rebuilt robot model: not the declared ranges)
 REFUSED = {
     "controllers": [{"gravity[2]": math.inf}, {"mass[2]": math.nan}, {"mass[3]": 1e308, "mass_scale": 1e10},

@@ -5,6 +5,7 @@ from typing import NamedTuple
 
 from fmu_controller.sliding_mode import sig
 from fmu_common.linalg import left_sum, symmetric_eigenvalues
+from fmu_common.traceable import choose
 
 
 class NSFTSMCGains(NamedTuple):
@@ -29,7 +30,7 @@ def control_torque(q, dq, q_ref, dq_ref, ddq_ref, gains, M0, bias0):
     rho = (gains.b0 + gains.b1 * math.sqrt(left_sum(x * x for x in q))
            + gains.b2 * math.sqrt(left_sum(x * x for x in dq))) / symmetric_eigenvalues(M0)[0]
     norm = math.sqrt(left_sum(x * x for x in S))
-    unit = 0.0 if norm == 0.0 else (rho + gains.z1) / (norm + gains.delta)
+    unit = choose(norm == 0.0, lambda: 0.0, lambda: (rho + gains.z1) / (norm + gains.delta))
     v = [gains.z2 * s + unit * s - a + (1.0 + g1 * abs(x1) ** (g1 - 1.0)) * sig(x2, 2.0 - g2) / g2
          for s, a, x1, x2, g1, g2 in zip(S, ddq_ref, e1, e2, gains.Gamma1, gains.Gamma2)]
     tau = [b - left_sum(m * x for m, x in zip(row, v)) for b, row in zip(bias0, M0)]

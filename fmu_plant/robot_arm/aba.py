@@ -8,12 +8,13 @@ row-major) and C (6).
 """
 import math
 
-from fmu_common.traceable import select
+from fmu_common.traceable import select, subroutine
 from fmu_plant.robot_arm.frames import articulated_inertia_to_parent, motion_to_child
 from fmu_plant.robot_arm.kinematics import base_frame_kinematics
 from fmu_plant.robot_arm.model import check_length
 
 
+@subroutine
 def forward_dynamics(model, q, dq, tau):
     """``q''`` [rad/s^2 or m/s^2] from ``M(q) q'' = tau - C q' - G`` by the articulated body algorithm,
     armature included, friction not (add :func:`fmu_plant.robot_arm.friction.friction_torque` to

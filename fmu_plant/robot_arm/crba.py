@@ -1,5 +1,6 @@
 """The joint-space inertia matrix M(q) by the composite rigid body algorithm (Featherstone 2008,
 Table 6.2), in the coordinates of :mod:`fmu_plant.robot_arm.kinematics`."""
+from fmu_common.traceable import subroutine
 from fmu_plant.robot_arm.frames import force_to_parent, rigid_inertia_to_parent
 from fmu_plant.robot_arm.kinematics import base_frame_kinematics
 from fmu_plant.robot_arm.model import check_length
@@ -13,6 +14,7 @@ def mass_matrix(model, q):
     return composite_rigid_body_algorithm(model, base_frame_kinematics(model, q))
 
 
+@subroutine
 def mass_matrix_and_bias(model, q, dq):
     """``(M(q), C(q, q') q' + G(q))`` from one pass of kinematics, as :func:`mass_matrix` and
     :func:`fmu_plant.robot_arm.rnea.bias_forces`."""

@@ -1,6 +1,6 @@
 """A robot's generated dynamics (fmu_plant/robot_arm/codegen.py) bound to a RobotModel: its parameters
 as the tuple ``p`` the generated functions take, and a check that the model is the one generated for."""
-from fmu_common.traceable import select
+from fmu_common.traceable import select, subroutine
 from fmu_plant.robot_arm import aba
 from fmu_plant.robot_arm.frames import body_inertia, turned_body, turned_body_frames
 
@@ -102,6 +102,7 @@ def checked_forward(model, generated):
     applies = same_structure(model, shape)
     p = parameter_values(model, shape)
 
+    @subroutine
     def forward(q, dq, tau):
         finite = all(x - x == 0.0 for x in q)
         if finite is not True:    # traced, or not finite: cos of an infinite angle raises, so not taken
@@ -130,6 +131,7 @@ def bind(model, generated):
         ok, ddq = checked(q, dq, tau)
         return ddq if ok else aba.forward_dynamics(model, q, dq, tau)
 
+    @subroutine
     def mass_matrix_and_bias(q, dq):
         return both(q, dq, p)
 

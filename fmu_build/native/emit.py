@@ -354,8 +354,8 @@ def emit_paths(paths, inputs, ending, roots, depth=1, start=(0, 0), outliner=Non
         members, blocks, lines = {id(p) for p in group}, {}, emitter.lines
         for number, (j, _) in enumerate(site.exits, start=1):
             leaving = [p for p in site.leaving[j] if id(p) in members]
-            if not leaving:
-                continue
+            if not leaving:     # the plan outlines a call only where each check has paths leaving it
+                raise RuntimeError("internal: a check of a subroutine with no path leaving there")
             emitter.lines = []
             for index, slot in site.kept[j]:
                 emitter.line(f"const double v{index} = o{name}[{slot}];", depth + 1)

@@ -1,4 +1,5 @@
-"""Control flow that a tracer can follow: the few data-dependent spots of the models use these.
+"""Control flow that a tracer can follow: the few data-dependent spots of the models use these, and
+:func:`subroutine` marks the functions it writes once.
 
 On plain numbers each is exactly the Python it names (same operations, same order, same bits, same
 exceptions).  On a traced value (``fmu_build.native``, which runs the models on symbols to generate

@@ -421,8 +421,9 @@ def test_a_scalar_state_and_a_loop_in_read_parameters_step_and_replay_as_in_the_
 
 
 def test_subroutines_are_one_c_function_each_and_step_and_fail_as_in_the_python_twin(tmp_path):
-    # the oscillator's acceleration, called at four RK4 stages and in the init, with a check inside it and the
-    # spring's force (a subroutine inside it), and a limiter whose fork goes on both ways (written in place)
+    # the oscillator's acceleration, called at the four RK4 stages of a repeat() body and in the init, with a
+    # check inside it (its caller forks on a value computed before it) and the spring (a subroutine inside it,
+    # one of whose values nothing uses), and a limiter whose fork goes on both ways (written in place)
     source = demo_source("oscillator", "Oscillator")
     paths = [fmu_build.build_fmu(source, tmp_path / backend, version="1", backend=backend, log=lambda *_: None,
                                  **({"self_contained": False} if backend == "python" else {}))
@@ -432,15 +433,19 @@ def test_subroutines_are_one_c_function_each_and_step_and_fail_as_in_the_python_
     assert steady[0] == steady[1] and len(steady[0]) == 301
     assert len({run[1][0] for run in steady[0][1:]}) > 100 and {run[1][0] for run in steady[0][1:]} >= {
         (0.2).hex(), (-0.2).hex()}      # the limiter took both of its sides
-    diverging = [drive(path, outputs, {"u": 1e300}, {"c": -50.0}, 300, seed=4) for path in paths]
-    assert diverging[0] == diverging[1] and diverging[0][-2][0] == ERROR
-    assert diverging[0][-1][0].startswith("at t = ") and "is not finite" in diverging[0][-1][0]
+    endings = set()
+    for u, c in ((1e300, -50.0), (-1e300, -50.0)):
+        diverging = [drive(path, outputs, {"u": u}, {"c": c, "max_step": 4e-4}, 300, seed=4) for path in paths]
+        assert diverging[0] == diverging[1] and diverging[0][-2][0] == ERROR
+        assert diverging[0][-1][0].startswith("at t = ") and "is not finite" in diverging[0][-1][0]
+        endings.add(diverging[0][-1][0].rsplit("; ", 1)[1])
+    assert endings == {"the spring pulls", "the spring pushes"}
     model_c = zipfile.ZipFile(paths[1]).read("sources/model.c").decode()
     functions = re.findall(r"/\* (\w+) \(toolchain_demo/oscillator\.py:\d+\) \*/\n#define (\w+)_OUTPUTS", model_c)
     names = dict(functions)
-    assert sorted(name for name, _ in functions) == ["acceleration", "spring_force"]      # not the limiter
+    assert sorted(name for name, _ in functions) == ["acceleration", "spring"]      # not the limiter
     calls = {name: len(re.findall(rf"= {function.lower()}\(c, &err", model_c)) for name, function in names.items()}
-    assert calls == {"acceleration": 5, "spring_force": 1}, calls
+    assert calls == {"acceleration": 5, "spring": 1}, calls
     assert model_c.count((0.1).hex()) == 1     # the spring's operations written once, not at each call
 
 

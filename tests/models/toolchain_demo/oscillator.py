@@ -1,27 +1,35 @@
 """The tests' own model with subroutines (fmu_common.traceable.subroutine): an oscillator
-x'' = -k x - 0.1 k x^3 - c x' + u by RK4, whose acceleration (with a check inside it and the spring's
-force, another subroutine, inside that) is called at the four stages and in the initialisation, and a
-limiter whose fork goes on both ways."""
+x'' = -k x - 0.1 k x^3 - c x' + u by RK4 sub-steps in a repeat(), whose acceleration (with a check inside
+it and the spring, another subroutine, inside that) is called at the four stages and in the
+initialisation, and a limiter whose fork goes on both ways."""
+import math
+
 from fmu_common.slave import FmuSlave
-from fmu_common.traceable import subroutine
+from fmu_common.traceable import repeat, subroutine
 
 
 class NotFinite(ValueError):
-    """The oscillator's position is not a number."""
+    """The spring's force is not a number; ``pulling``: whether it is below 0."""
+
+    def __init__(self, message, pulling):
+        super().__init__(message)
+        self.pulling = pulling
 
 
 @subroutine
-def spring_force(x, k):
-    """The hardening spring's force."""
-    return -k * x - 0.1 * k * x * x * x
+def spring(x, k):
+    """The hardening spring's force and stiffness."""
+    return -k * x - 0.1 * k * x * x * x, k + 0.3 * k * x * x
 
 
 @subroutine
 def acceleration(x, v, u, k, c):
-    """x'' at (x, x')."""
-    if not x - x == 0.0:
-        raise NotFinite(f"the position {x!r} is not finite")
-    return spring_force(x, k) - c * v + u
+    """x'' at (x, x'), and the damping times the stiffness (which the model does not use: not in the C)."""
+    force, stiffness = spring(x, k)
+    pulling = force < 0.0
+    if not force - force == 0.0:
+        raise NotFinite(f"the spring's force {force!r} at x = {x!r} is not finite", pulling)
+    return force - c * v + u, c * stiffness
 
 
 @subroutine
@@ -46,6 +54,7 @@ class Oscillator(FmuSlave):
         self.parameter("limit", 2.0, "Gain", "Limit of the position")
         self.parameter("x0", 0.5, "Gain", "Initial position")
         self.parameter("v0", 0.0, "Gain", "Initial velocity")
+        self.parameter("max_step", 1e-3, "Gain", "Longest RK4 sub-step")
         self.input("u", 0.0, "Gain", "Force")
         self.output("x", 0.0, "Gain", "Position")
         self.output("v", 0.0, "Gain", "Velocity")
@@ -53,7 +62,7 @@ class Oscillator(FmuSlave):
         self.state = [0.5, 0.0]
 
     def _acceleration(self, x, v):
-        return acceleration(x, v, self.value("u"), self.value("k"), self.value("c"))
+        return acceleration(x, v, self.value("u"), self.value("k"), self.value("c"))[0]
 
     def compute_initial_outputs(self):
         self.state = [self.value("x0"), self.value("v0")]
@@ -62,18 +71,22 @@ class Oscillator(FmuSlave):
         self.set_vector("a", [self._acceleration(*self.state)])
 
     def step(self, t, h):
-        x, v = self.state
-        try:
-            a1 = self._acceleration(x, v)
-            a2 = self._acceleration(x + 0.5 * h * v, v + 0.5 * h * a1)
-            a3 = self._acceleration(x + 0.5 * h * (v + 0.5 * h * a1), v + 0.5 * h * a2)
-            a4 = self._acceleration(x + h * (v + 0.5 * h * a2), v + h * a3)
-        except NotFinite as exc:
-            self.fail(f"at t = {t!r}: {exc}")
-        v2, v3, v4 = v + 0.5 * h * a1, v + 0.5 * h * a2, v + h * a3
-        x = x + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-        v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        steps = max(1, math.ceil(h / self.value("max_step")))
+        s = h / steps
+
+        def substep(_, x, v, a):
+            try:
+                a1 = self._acceleration(x, v)
+                a2 = self._acceleration(x + 0.5 * s * v, v + 0.5 * s * a1)
+                a3 = self._acceleration(x + 0.5 * s * (v + 0.5 * s * a1), v + 0.5 * s * a2)
+                a4 = self._acceleration(x + s * (v + 0.5 * s * a2), v + s * a3)
+            except NotFinite as exc:    # a fork on a value computed in the call before its check
+                self.fail(f"at t = {t!r}: {exc}; the spring {'pulls' if exc.pulling else 'pushes'}")
+            v2, v3, v4 = v + 0.5 * s * a1, v + 0.5 * s * a2, v + s * a3
+            return (x + s / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4), v + s / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+                    a1)
+        x, v, a = repeat(steps, substep, (*self.state, 0.0))
         self.state = [limited(x, self.value("limit")), v]
         self.set_vector("x", [self.state[0]])
         self.set_vector("v", [v])
-        self.set_vector("a", [a1])
+        self.set_vector("a", [a])

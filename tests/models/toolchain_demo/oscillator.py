@@ -18,18 +18,19 @@ class NotFinite(ValueError):
 
 @subroutine
 def spring(x, k):
-    """The hardening spring's force and stiffness."""
-    return -k * x - 0.1 * k * x * x * x, k + 0.3 * k * x * x
+    """The hardening spring's force and potential energy."""
+    return -k * x - 0.1 * k * x * x * x, 0.5 * k * x * x + 0.025 * k * x * x * x * x
 
 
 @subroutine
-def acceleration(x, v, u, k, c):
-    """x'' at (x, x'), and the damping times the stiffness (which the model does not use: not in the C)."""
-    force, stiffness = spring(x, k)
+def acceleration(x, v, u, k, c, half_m):
+    """x'' at (x, x') (unit mass), and the energy with mass 2 ``half_m`` (which the model does not use: not in
+    the C, nor what only it reads)."""
+    force, potential = spring(x, k)
     pulling = force < 0.0
     if not force - force == 0.0:
         raise NotFinite(f"the spring's force {force!r} at x = {x!r} is not finite", pulling)
-    return force - c * v + u, c * stiffness
+    return force - c * v + u, potential + half_m * v * v
 
 
 @subroutine
@@ -55,6 +56,7 @@ class Oscillator(FmuSlave):
         self.parameter("x0", 0.5, "Gain", "Initial position")
         self.parameter("v0", 0.0, "Gain", "Initial velocity")
         self.parameter("max_step", 1e-3, "Gain", "Longest RK4 sub-step")
+        self.parameter("m", 1.0, "Gain", "Mass of the energy (read by nothing else)")
         self.input("u", 0.0, "Gain", "Force")
         self.output("x", 0.0, "Gain", "Position")
         self.output("v", 0.0, "Gain", "Velocity")
@@ -62,7 +64,7 @@ class Oscillator(FmuSlave):
         self.state = [0.5, 0.0]
 
     def _acceleration(self, x, v):
-        return acceleration(x, v, self.value("u"), self.value("k"), self.value("c"))[0]
+        return acceleration(x, v, self.value("u"), self.value("k"), self.value("c"), 0.5 * self.value("m"))[0]
 
     def compute_initial_outputs(self):
         self.state = [self.value("x0"), self.value("v0")]

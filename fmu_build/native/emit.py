@@ -319,6 +319,8 @@ def emit_paths(paths, inputs, ending, roots, depth=1, start=(0, 0), outliner=Non
     the side that leaves the call goes inside the ``if``, the one that runs the body on after it.
     ``outliner``: a :class:`fmu_build.native.outline.Outliner`, which writes the subroutines' calls as
     calls of their functions (None: in place)."""
+    from fmu_build.native.outline import first_decision_after
+
     if outliner is not None:
         outliner.plan(paths, start[1], _open_loop, _runs_to_end_of, roots)
     used = Used()
@@ -373,10 +375,7 @@ def emit_paths(paths, inputs, ending, roots, depth=1, start=(0, 0), outliner=Non
         for index, slot in site.kept[None]:
             emitter.line(f"const double v{index} = o{name}[{slot}];", depth)
             emitter.line(f"(void)v{index};", depth)
-        after = k
-        while after < len(going_on[0].decisions) and going_on[0].decisions[after][0] <= e:
-            after += 1
-        tree(going_on, after, e, depth)
+        tree(going_on, first_decision_after(going_on[0], e), e, depth)
 
     def tree(group, k, start, depth):
         first = group[0]

@@ -64,10 +64,7 @@ def _ends(trace):
 
 def _site_id(trace, s):
     """The call at stream position ``s`` as the same call across the paths that share it."""
-    k = 0
-    while k < len(trace.decisions) and trace.decisions[k][0] <= s:
-        k += 1
-    return trace.prefix_ids[k], s
+    return trace.prefix_ids[first_decision_after(trace, s)], s
 
 
 def _mapper(base, end):
@@ -183,7 +180,7 @@ class Outliner:
             raise _NotOutlined        # a primitive's outputs (an array) read inside
         wanted = {None: {}}
         for trace, _, _ in going_on:
-            wanted[None].update({i: x for i, x in reads(trace, e, _after(trace, e), roots).items() if local(x)})
+            wanted[None].update({i: x for i, x in reads(trace, e, first_decision_after(trace, e), roots).items() if local(x)})
         for k, traces in leaving.items():
             wanted[k] = {}
             for trace in traces:
@@ -289,8 +286,8 @@ def _has_loop(trace, s, e):
     return trace.stream[s].has_loop or any(isinstance(x, LoopStart) for x in trace.stream[s + 1:e])
 
 
-def _after(trace, e):
-    """The first decision after stream position ``e``."""
+def first_decision_after(trace, e):
+    """The index of the first decision after stream position ``e``."""
     k = 0
     while k < len(trace.decisions) and trace.decisions[k][0] <= e:
         k += 1
